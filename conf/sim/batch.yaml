@@ -1,0 +1,4 @@
+# mujoco.batch: N environments stepped together in C (the fast path).
+backend: batch
+num_envs: 32     # environments stepped together; each finished episode is one training episode
+nthread: 2       # MuJoCo threads across environments (this machine has 2 cores)

@@ -1,0 +1,217 @@
+"""Fast backend: the composer scenario's compiled model, N copies stepped together in C
+by `mujoco.batch.Batch`, with observations and events computed by vectorised numpy.
+
+Parity with envs.composer_backend is the contract (tests/test_batch_parity.py): the
+same seed and actions give the same observations, events and episode ends. Each
+piece of composer behaviour mirrored here names its origin in a comment.
+"""
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from dm_control import mjcf
+from mujoco import batch as mj_batch
+
+from envs import layout
+from envs.composer_backend import ComposerScenario
+from envs.config import EnvConfig
+from envs.events import combine
+from envs.scene import THROW_IN_Z
+from envs.start import sample_start, steer_angle
+
+_VEL = mujoco.mjtStage.mjSTAGE_VEL.value
+_NONE = mujoco.mjtStage.mjSTAGE_NONE.value
+
+
+def _sensor_cols(physics, sensors) -> list:
+    cols = []
+    for s in sensors:
+        sid = physics.bind(s).element_id
+        adr, dim = physics.model.sensor_adr[sid], physics.model.sensor_dim[sid]
+        cols.extend(range(adr, adr + dim))
+    return cols
+
+
+class _Layout:
+    """Where each observation piece of each attacker comes from in MuJoCo's arrays."""
+
+    def __init__(self, template: ComposerScenario, cfg: EnvConfig):
+        task, ph = template.task, template.physics
+        self.sl = layout.slices(cfg.max_defenders)
+        arena = task.arena
+        # dm_control soccer observables.py: the landmarks, their features and origins (home team)
+        self.landmarks = [
+            ("team_goal_back_right", arena.home_goal.lower[:2]), ("team_goal_mid", arena.home_goal.mid),
+            ("team_goal_front_left", arena.home_goal.upper[:2]), ("field_front_left", arena.field.upper),
+            ("opponent_goal_back_left", arena.away_goal.upper[:2]), ("opponent_goal_mid", arena.away_goal.mid),
+            ("opponent_goal_front_right", arena.away_goal.lower[:2]), ("field_back_right", arena.field.lower),
+        ]
+        self.src, self.dst = [], []  # per attacker: sensordata columns -> observation columns
+        self.root, self.kick_q, self.kick_v = [], [], []
+        for i, w in enumerate(task.attackers):
+            sensors = {
+                "end_effectors_pos": w.end_effectors_pos_sensors,
+                "sensors_accelerometer": [w.mjcf_model.find("sensor", "sensor_torso_accel")],
+                "sensors_gyro": [w.mjcf_model.find("sensor", "sensor_torso_gyro")],
+                "sensors_velocimeter": [w.mjcf_model.find("sensor", "sensor_torso_vel")],
+                "ball_ego_position": [w.ball_ego_pos_sensor],
+                "ball_ego_linear_velocity": [w.ball_ego_linvel_sensor],
+                "ball_ego_angular_velocity": [w.ball_ego_angvel_sensor],
+            }
+            for prefix in ["teammate_0"] + [f"opponent_{k}" for k in range(cfg.defenders)]:
+                for piece in ("ego_position", "ego_linear_velocity", "ego_orientation"):
+                    name = f"{prefix}_{piece}"
+                    if name in self.sl:
+                        sensors[name] = w.obs_on_other[name]
+            src, dst = [], []
+            for name, elems in sensors.items():
+                cols = _sensor_cols(ph, elems)
+                s = self.sl[name]
+                assert len(cols) == s.stop - s.start, name
+                src.extend(cols)
+                dst.extend(range(s.start, s.stop))
+            self.src.append(np.array(src))
+            self.dst.append(np.array(dst))
+            self.root.append(ph.bind(w.root_body).element_id)
+            kick = w.mjcf_model.find("joint", "kick")
+            self.kick_q.append(int(ph.bind(kick).qposadr))
+            self.kick_v.append(int(ph.bind(kick).dofadr))
+        self.present = [self.sl[f"opponent_{k}_present"].start for k in range(cfg.defenders)]
+
+
+class BatchVecEnv:
+    """Same interface as envs.composer_backend.ComposerVecEnv."""
+
+    num_attackers = 2
+
+    def __init__(self, cfg: EnvConfig, num_envs: int, seed: int, nthread: int = 2):
+        self.cfg = cfg
+        self.num_envs = num_envs
+        self.obs_dim = layout.obs_dim(cfg.max_defenders)
+        template = ComposerScenario(cfg, 0)  # builds and compiles the MJCF; ids come from it
+        ph, task = template.physics, template.task
+        self.model = ph.model._model
+        self.batch = mj_batch.Batch(self.model, nsim=num_envs, nthread=min(nthread, num_envs),
+                                    persistent=True)
+        self.L = _Layout(template, cfg)
+        self.qpos, self.qvel, self.ctrl = (self.batch.bind(n) for n in ("qpos", "qvel", "ctrl"))
+        self.sensordata, self.xpos, self.xmat, self.geom_xpos = (
+            self.batch.bind(n) for n in ("sensordata", "xpos", "xmat", "geom_xpos"))
+        self.touch_cols = [_sensor_cols(ph, [s])[0] for s in task.touch_sensors]
+        self.act_idx = np.concatenate([ph.bind(w.actuators).element_id for w in task.attackers])
+        self.ball_geom = ph.bind(task.ball.geom).element_id
+        ball_joint = mjcf.get_attachment_frame(task.ball.mjcf_model).freejoint
+        self.ball_qpos = int(ph.bind(ball_joint).qposadr)
+        self.ball_dof = int(ph.bind(ball_joint).dofadr)
+        a = task.arena
+        self.away_goal = (a.away_goal.lower, a.away_goal.upper)
+        self.home_goal = (a.home_goal.lower, a.home_goal.upper)
+        self.field = (a.field.lower, a.field.upper)
+        # per walker: root x/y/z qpos (None when pinned), its frame body, steer qpos, all joints' qpos
+        self.walkers = []
+        for w in task.attackers + task.defenders:
+            root = None if w.pinned else ph.bind(w._root_joints).qposadr
+            self.walkers.append(dict(root=root, frame=ph.bind(w.frame).element_id,
+                                     steer=int(ph.bind(w.mjcf_model.find("joint", "steer")).qposadr),
+                                     joints=ph.bind(w.mjcf_model.find_all("joint")).qposadr))
+        self.body_pos = self.batch.expand("body_pos") if cfg.pin_defenders and task.defenders else None
+        seeds = np.random.SeedSequence(seed).generate_state(num_envs)
+        self.rngs = [np.random.default_rng(int(s)) for s in seeds]
+        self.prev_action = np.zeros((num_envs, 2, 3))
+        self.steps = np.zeros(num_envs, int)
+        self.touched = np.zeros((num_envs, 2), bool)
+        self.off_court = np.zeros(num_envs, bool)
+        template.env.close()
+
+    # --- episodes --------------------------------------------------------------
+    def _reset_ids(self, ids: np.ndarray) -> None:
+        ids = np.asarray(ids, np.int32)
+        self.batch.reset(ids, stage=_NONE)  # mj_resetData, as composer's reset_context
+        for i in ids:
+            start = sample_start(self.rngs[i], self.cfg)
+            poses = list(start.attackers) + list(start.defenders)
+            for w, (x, y, heading) in zip(self.walkers, poses):
+                if w["root"] is None:
+                    self.body_pos[i, w["frame"]] = [x, y, 0.0]
+                else:
+                    self.qpos[i, w["root"]] = [x, y, 0.0]
+                self.qpos[i, w["joints"]] = 0.0
+                self.qpos[i, w["steer"]] = steer_angle(heading)
+            self.qpos[i, self.ball_qpos:self.ball_qpos + 2] = start.ball
+            self.qpos[i, self.ball_qpos + 2] = 0.0
+        self.batch.forward(ids)  # mj_forward, as on leaving reset_context
+        self.prev_action[ids] = 0.0
+        self.steps[ids] = 0
+        self.touched[ids] = False
+        # the field detector is updated at episode start: a ball placed outside is thrown in
+        self.off_court[ids] = ~_inside(self.geom_xpos[ids, self.ball_geom, :2], *self.field)
+
+    def reset(self) -> np.ndarray:
+        self._reset_ids(np.arange(self.num_envs))
+        return self._observe()
+
+    def _throw_in(self, ids: np.ndarray) -> None:
+        # dm_control soccer Task._throw_in, run in before_step when the ball is off court
+        for i in ids:
+            x, y = self.geom_xpos[i, self.ball_geom, :2]
+            shrink = self.rngs[i].uniform([0.7, 0.7], [0.9, 0.9])
+            self.qpos[i, self.ball_qpos:self.ball_qpos + 3] = [x * shrink[0], y * shrink[1], THROW_IN_Z]
+            self.qvel[i, self.ball_dof:self.ball_dof + 6] = 0.0
+        self.batch.forward(np.asarray(ids, np.int32))
+
+    # --- stepping --------------------------------------------------------------
+    def step(self, actions: np.ndarray):
+        """actions (N, 2, 3) -> obs (N, 2, D), Events over N."""
+        n = self.num_envs
+        actions = np.clip(actions, -1.0, 1.0)
+        self.ctrl[:, self.act_idx] = actions.reshape(n, -1)
+        self.prev_action[:] = actions
+        if self.cfg.ball_out == "throw_in" and self.off_court.any():
+            self._throw_in(np.flatnonzero(self.off_court))
+        touch = np.zeros((n, 2), bool)
+        goal = np.zeros(n, bool)
+        own_goal = np.zeros(n, bool)
+        for _ in range(self.cfg.substeps):
+            self.batch.step(nstep=1, stage=_VEL)  # composer's legacy step: mj_step2 then mj_step1
+            touch |= self.sensordata[:, self.touch_cols] > 0
+            ball = self.geom_xpos[:, self.ball_geom]
+            goal |= _inside(ball, *self.away_goal)  # goal detectors retain substep detections
+            own_goal |= _inside(ball, *self.home_goal)
+        self.off_court = ~_inside(ball[:, :2], *self.field)  # the field detector: last substep only
+        self.steps += 1
+        events = combine(self.cfg, touch, self.touched, goal, own_goal, self.off_court.copy(), self.steps)
+        self.touched = events.touched.copy()
+        obs = self._observe()
+        done = np.flatnonzero(events.done)
+        if done.size:
+            self._reset_ids(done)
+            obs[done] = self._observe()[done]
+        return obs, events
+
+    def _observe(self) -> np.ndarray:
+        L, n = self.L, self.num_envs
+        obs = np.zeros((n, 2, self.obs_dim))
+        for i in range(2):
+            o = obs[:, i]
+            o[:, L.dst[i]] = self.sensordata[:, L.src[i]]
+            root_pos = self.xpos[:, L.root[i]]
+            xmat = self.xmat[:, L.root[i]].reshape(n, 3, 3)
+            o[:, L.sl["body_height"]] = root_pos[:, 2:3]
+            o[:, L.sl["joints_pos"]] = self.qpos[:, L.kick_q[i]][:, None]
+            o[:, L.sl["joints_vel"]] = self.qvel[:, L.kick_v[i]][:, None]
+            o[:, L.sl["prev_action"]] = self.prev_action[:, i]
+            o[:, L.sl["world_zaxis"]] = xmat[:, 2]
+            o[:, L.present] = 1.0
+            for name, feature in L.landmarks:
+                d = len(feature)  # legacy_base.add_egocentric_vector: (feature - origin) @ xmat
+                delta = feature[None] - root_pos[:, :d]
+                o[:, L.sl[name]] = np.einsum("nj,njk->nk", delta, xmat[:, :d, :d])
+        return obs
+
+    def close(self) -> None:
+        pass
+
+
+def _inside(p: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    d = len(lower)  # props.PositionDetector._is_in_zone: strict, over the detector's dims
+    return np.all((p[:, :d] > lower) & (p[:, :d] < upper), axis=1)

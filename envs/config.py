@@ -1,0 +1,112 @@
+"""Scenario configuration: what conf/env/*.yaml holds, validated at start-up."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import List, Optional
+
+SUCCESS_RULES = ("goal", "goal_after_all_touched")
+BALL_OUT_RULES = ("throw_in", "end")
+
+
+class ConfigError(ValueError):
+    """A bad config value: the message names the key, the value and what is allowed."""
+
+
+@dataclass
+class Region:
+    """An axis-aligned box on the pitch (metres) and a heading range (radians, 0 = +x,
+    towards the opponents' goal)."""
+    x: List[float] = field(default_factory=lambda: [-1.0, 1.0])
+    y: List[float] = field(default_factory=lambda: [-1.0, 1.0])
+    heading: List[float] = field(default_factory=lambda: [0.0, 0.0])
+
+
+@dataclass
+class StartConfig:
+    attackers: Region = field(default_factory=Region)
+    # A region of its own for attacker 1 (e.g. set up for a pass); null: `attackers`.
+    second_attacker: Optional[Region] = None
+    defenders: Region = field(default_factory=Region)
+    ball: Region = field(default_factory=Region)
+    # Put the ball in front of attacker 0 instead of sampling it from `ball`.
+    ball_at_attacker: bool = False
+    ball_offset: float = 0.9  # metres in front of attacker 0 when ball_at_attacker
+    min_separation: float = 1.6  # metres between any two walkers' centres
+
+
+@dataclass
+class EnvConfig:
+    name: str = "env3"
+    defenders: int = 2
+    # Observation slots for defenders: the same in every stage so weights carry over.
+    max_defenders: int = 2
+    success: str = "goal_after_all_touched"
+    pin_defenders: bool = False
+    ball_out: str = "throw_in"
+    time_limit: float = 10.0
+    control_timestep: float = 0.025
+    physics_timestep: float = 0.005
+    pitch_size: List[float] = field(default_factory=lambda: [12.0, 9.0])
+    start: StartConfig = field(default_factory=StartConfig)
+
+    @property
+    def max_steps(self) -> int:
+        return int(round(self.time_limit / self.control_timestep))
+
+    @property
+    def substeps(self) -> int:
+        return int(round(self.control_timestep / self.physics_timestep))
+
+
+def _check_range(key: str, pair, lo=None) -> None:
+    if len(pair) != 2 or pair[0] > pair[1]:
+        raise ConfigError(f"env.{key}={list(pair)}: expected [low, high] with low <= high")
+
+
+def validate_env(cfg: EnvConfig) -> EnvConfig:
+    """Raise ConfigError naming the first bad value."""
+    if cfg.success not in SUCCESS_RULES:
+        raise ConfigError(f"env.success={cfg.success!r}: allowed {', '.join(SUCCESS_RULES)}")
+    if cfg.ball_out not in BALL_OUT_RULES:
+        raise ConfigError(f"env.ball_out={cfg.ball_out!r}: allowed {', '.join(BALL_OUT_RULES)}")
+    if not 0 <= cfg.max_defenders <= 4:
+        raise ConfigError(f"env.max_defenders={cfg.max_defenders}: allowed 0..4")
+    if not 0 <= cfg.defenders <= cfg.max_defenders:
+        raise ConfigError(
+            f"env.defenders={cfg.defenders}: allowed 0..env.max_defenders ({cfg.max_defenders})")
+    if cfg.time_limit <= 0 or cfg.control_timestep <= 0 or cfg.physics_timestep <= 0:
+        raise ConfigError("env.time_limit, env.control_timestep and env.physics_timestep must be > 0")
+    ratio = cfg.control_timestep / cfg.physics_timestep
+    if abs(ratio - round(ratio)) > 1e-6:
+        raise ConfigError(
+            f"env.control_timestep={cfg.control_timestep} must be a multiple of "
+            f"env.physics_timestep={cfg.physics_timestep}")
+    if len(cfg.pitch_size) != 2 or min(cfg.pitch_size) <= 0:
+        raise ConfigError(f"env.pitch_size={list(cfg.pitch_size)}: expected [half_length, half_width] > 0")
+    for who in ("attackers", "second_attacker", "defenders", "ball"):
+        region = getattr(cfg.start, who)
+        if region is None:
+            continue
+        for axis in ("x", "y", "heading"):
+            _check_range(f"start.{who}.{axis}", getattr(region, axis))
+    return cfg
+
+
+BACKENDS = ("batch", "composer")
+
+
+@dataclass
+class SimConfig:
+    backend: str = "batch"
+    num_envs: int = 32
+    nthread: int = 2
+
+
+def validate_sim(cfg: SimConfig) -> SimConfig:
+    if cfg.backend not in BACKENDS:
+        raise ConfigError(f"sim.backend={cfg.backend!r}: allowed {', '.join(BACKENDS)}")
+    if cfg.num_envs < 1:
+        raise ConfigError(f"sim.num_envs={cfg.num_envs}: must be >= 1")
+    if cfg.nthread < 1:
+        raise ConfigError(f"sim.nthread={cfg.nthread}: must be >= 1")
+    return cfg

@@ -1,0 +1,56 @@
+"""Reward terms and their weighted sum. See rewards/terms.py for the terms."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Dict, Iterable
+
+import numpy as np
+
+from envs.config import ConfigError
+from envs.events import EVENT_NAMES, Events
+from rewards.terms import TERMS, Term
+
+
+@dataclass
+class TermConfig:
+    weight: float = 1.0
+
+
+@dataclass
+class RewardConfig:
+    name: str = "shaped"
+    terms: Dict[str, TermConfig] = field(default_factory=dict)
+
+
+class Reward:
+    """Weighted terms. `__call__` gives per-term rewards (N, T) already weighted;
+    their row sum is the step reward every attacker receives."""
+
+    def __init__(self, cfg: RewardConfig, emits: Iterable[str] = EVENT_NAMES):
+        emits = set(emits)
+        self.terms: list[Term] = []
+        self.weights = []
+        if not cfg.terms:
+            raise ConfigError(f"reward.terms is empty: add at least one of {', '.join(TERMS)}")
+        for name, tcfg in cfg.terms.items():
+            if name not in TERMS:
+                raise ConfigError(f"reward.terms.{name}: unknown term; known terms: {', '.join(TERMS)}")
+            weight = tcfg["weight"] if isinstance(tcfg, dict) else getattr(tcfg, "weight", tcfg)
+            if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not np.isfinite(weight):
+                raise ConfigError(f"reward.terms.{name}.weight={weight!r}: must be a finite number")
+            missing = [e for e in TERMS[name].needs if e not in emits]
+            if missing:
+                raise ConfigError(f"reward.terms.{name} needs event(s) {', '.join(missing)} that the "
+                                  f"scenario does not emit (it emits {', '.join(sorted(emits))})")
+            self.terms.append(TERMS[name])
+            self.weights.append(float(weight))
+        self.names = [t.name for t in self.terms]
+        self.weights = np.array(self.weights)
+        self.shaping_mask = np.array([t.kind == "shaping" for t in self.terms])
+
+    def __call__(self, events: Events) -> np.ndarray:
+        return np.stack([t.fn(events) for t in self.terms], axis=1) * self.weights
+
+    def split(self, per_term: np.ndarray):
+        """(extrinsic, shaping) sums of weighted per-term rewards along the last axis."""
+        return (per_term[..., ~self.shaping_mask].sum(-1), per_term[..., self.shaping_mask].sum(-1))

@@ -1,0 +1,61 @@
+"""The batch backend reproduces composer: same seed and actions -> same observations,
+events and episode ends, for 0, 1 and 2 defenders, across auto-resets."""
+import numpy as np
+import pytest
+
+from envs.batch_backend import BatchVecEnv
+from envs.composer_backend import ComposerVecEnv
+from envs.config import EnvConfig, Region, StartConfig
+from tests.scripted import FORWARD, scripted_env
+
+EVENT_KEYS = ("touch", "first_touch_by", "touched", "goal", "own_goal", "ball_out", "timeout",
+              "success", "done")
+
+
+def compare(cfg, actions, num_envs=2, seed=3):
+    c, b = ComposerVecEnv(cfg, num_envs, seed), BatchVecEnv(cfg, num_envs, seed, nthread=2)
+    np.testing.assert_allclose(b.reset(), c.reset(), atol=1e-9)
+    counts = {k: 0 for k in EVENT_KEYS}
+    for t, a in enumerate(actions):
+        oc, ec = c.step(a)
+        ob, eb = b.step(a)
+        np.testing.assert_allclose(ob, oc, atol=1e-7, err_msg=f"step {t}")
+        for k in EVENT_KEYS:
+            np.testing.assert_array_equal(getattr(eb, k), getattr(ec, k), err_msg=f"{k} at step {t}")
+            counts[k] += int(getattr(ec, k).sum())
+    return counts
+
+
+def busy_env3(defenders, **kw):
+    """Short episodes near the goal so goals, touches, throw-ins and resets all happen."""
+    return EnvConfig(defenders=defenders, time_limit=1.5, start=StartConfig(
+        attackers=Region(x=[4.0, 5.5], y=[-3.0, 3.0], heading=[-0.3, 0.3]),
+        defenders=Region(x=[5.0, 6.0], y=[-2.5, 2.5], heading=[2.9, 3.3]),
+        ball_at_attacker=True, ball_offset=0.8, min_separation=1.3), **kw)
+
+
+@pytest.mark.parametrize("defenders", [0, 1, 2])
+def test_random_actions_match_composer(defenders):
+    rng = np.random.default_rng(defenders)
+    actions = rng.uniform(-1, 1, (300, 2, 2, 3))
+    actions[:, :, :, 0] = np.where(rng.random((300, 2, 2)) < 0.6, -1.0, actions[:, :, :, 0])
+    counts = compare(busy_env3(defenders), actions)
+    assert counts["done"] >= 4 and counts["touch"] > 0
+
+
+def test_scripted_goals_and_pinned_defenders_match_composer():
+    cfg = busy_env3(2, pin_defenders=True)
+    actions = np.tile(np.array(FORWARD), (250, 2, 2, 1))
+    counts = compare(cfg, actions)
+    assert counts["goal"] + counts["own_goal"] > 0 and counts["done"] >= 4
+
+
+def test_throw_ins_match_composer():
+    # the ball starts over the touchline: thrown in with the env's own random draws
+    cfg = scripted_env(ball=(0.0, 4.2), time_limit=0.5)
+    actions = np.zeros((60, 3, 2, 3))
+    counts = compare(cfg, actions, num_envs=3)
+    assert counts["done"] == 9
+    cfg = scripted_env(a0=(0.0, 1.6, np.pi / 2), ball=(0.0, 3.0), time_limit=2.0)
+    counts = compare(cfg, np.tile(np.array(FORWARD), (160, 2, 2, 1)))
+    assert counts["ball_out"] > 0
