@@ -208,6 +208,23 @@ class BatchVecEnv:
                 o[:, L.sl[name]] = np.einsum("nj,njk->nk", delta, xmat[:, :d, :d])
         return obs
 
+    # --- checkpointing ---------------------------------------------------------
+    def state_dict(self) -> dict:
+        return {"state": self.batch.state.copy(), "prev_action": self.prev_action.copy(),
+                "steps": self.steps.copy(), "touched": self.touched.copy(),
+                "off_court": self.off_court.copy(), "rngs": [r.bit_generator.state for r in self.rngs],
+                "body_pos": None if self.body_pos is None else self.body_pos.copy()}
+
+    def load_state_dict(self, s: dict) -> None:
+        self.batch.state[:] = s["state"]
+        if self.body_pos is not None:
+            self.body_pos[:] = s["body_pos"]
+        self.prev_action[:], self.steps[:] = s["prev_action"], s["steps"]
+        self.touched[:], self.off_court[:] = s["touched"], s["off_court"]
+        for r, st in zip(self.rngs, s["rngs"]):
+            r.bit_generator.state = st
+        self.batch.forward()  # derived arrays (xpos, ...) follow the restored state
+
     def close(self) -> None:
         pass
 
@@ -215,3 +232,4 @@ class BatchVecEnv:
 def _inside(p: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     d = len(lower)  # props.PositionDetector._is_in_zone: strict, over the detector's dims
     return np.all((p[:, :d] > lower) & (p[:, :d] < upper), axis=1)
+

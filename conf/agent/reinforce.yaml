@@ -1,0 +1,16 @@
+# The paper's learner: REINFORCE with a learned state-value baseline, Gaussian policy.
+name: reinforce
+policy_hidden: [810, 220, 60]
+value_hidden: [810, 63, 5]
+activation: tanh          # tanh | relu
+gamma: 0.99               # the paper's "learning rate 0.99" is the discount
+policy_optimizer: rmsprop # rmsprop | adam | sgd
+value_optimizer: adam
+policy_lr: 1.0e-4
+value_lr: 1.0e-3
+init_std: 0.6             # Gaussian standard deviation (before tanh) at the start
+learn_std: true           # false: keep init_std fixed
+shared_policy: true       # false: one policy and value network per attacker
+normalize_obs: true       # running mean/std of observations before the networks
+episodes_per_update: 1    # update once this many episodes have ended (all of them in one batch)
+max_grad_norm: 10.0

@@ -1,0 +1,28 @@
+# stepwise: one run = env (scenario) + reward (terms) + curriculum (stages) + agent + sim.
+defaults:
+  - stepwise_schema
+  - env: env3
+  - reward: shaped
+  - curriculum: three_stage
+  - agent: reinforce
+  - sim: batch
+  - _self_
+
+seed: 0
+checkpoint_every: 1000    # training episodes between checkpoints (also at every stage end)
+objective: auto           # auto | eval | train: what run.py returns to sweepers
+progress: true
+resume: null              # a run directory to continue: python run.py resume=runs/<date>/<time>
+eval:
+  every: 500              # training episodes between evaluations on the final task; 0 = off
+  episodes: 32
+  greedy: false
+
+hydra:
+  run:
+    dir: runs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: runs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

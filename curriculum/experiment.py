@@ -1,0 +1,51 @@
+"""The whole run's config (conf/config.yaml composes it) and its start-up validation."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional
+
+from agents.reinforce import AgentConfig, validate_agent
+from curriculum.stages import CurriculumConfig, validate_curriculum
+from envs.config import ConfigError, EnvConfig, SimConfig, validate_env, validate_sim
+from rewards import RewardConfig
+
+OBJECTIVES = ("auto", "eval", "train")
+
+
+@dataclass
+class EvalConfig:
+    every: int = 500  # training episodes between evaluations; 0 turns evaluation off
+    episodes: int = 32  # episodes per evaluation (run in parallel)
+    greedy: bool = False  # true: the policy's mean action; false: sampled actions
+
+
+@dataclass
+class ExperimentConfig:
+    env: EnvConfig = field(default_factory=EnvConfig)
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
+    agent: AgentConfig = field(default_factory=AgentConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    seed: int = 0
+    checkpoint_every: int = 1000  # training episodes between checkpoints (and at each stage end)
+    objective: str = "auto"  # auto: eval if evaluation is on, else train
+    progress: bool = True  # the progress line on the terminal (never when not a TTY)
+    resume: Optional[str] = None  # a run directory to continue (see README)
+
+
+def validate(cfg: ExperimentConfig) -> ExperimentConfig:
+    validate_env(cfg.env)
+    validate_sim(cfg.sim)
+    validate_agent(cfg.agent)
+    validate_curriculum(cfg.curriculum, cfg.env)
+    if cfg.objective not in OBJECTIVES:
+        raise ConfigError(f"objective={cfg.objective!r}: allowed {', '.join(OBJECTIVES)}")
+    if cfg.objective == "eval" and cfg.eval.every <= 0:
+        raise ConfigError("objective=eval needs eval.every > 0")
+    if cfg.eval.every < 0 or cfg.eval.episodes < 1:
+        raise ConfigError(f"eval.every={cfg.eval.every}, eval.episodes={cfg.eval.episodes}: "
+                          "every must be >= 0 and episodes >= 1")
+    if cfg.checkpoint_every < 1:
+        raise ConfigError(f"checkpoint_every={cfg.checkpoint_every}: must be >= 1")
+    return cfg

@@ -1,0 +1,262 @@
+"""The orchestrator: runs a curriculum's stages in order and writes the run directory.
+
+One training episode is one environment's episode from reset to its end; N
+environments run at once, and every finished episode is a metrics row and is
+learned from (see agents/reinforce.py). When a stage's criterion fires, the
+episodes still running in the other environments are discarded, and the next
+stage starts fresh environments with the same weights.
+"""
+from __future__ import annotations
+
+import dataclasses
+import sys
+import time
+from pathlib import Path
+from typing import Callable, List, Optional
+
+import numpy as np
+
+from agents.reinforce import Reinforce
+from curriculum.experiment import ExperimentConfig
+from curriculum.promotion import Promotion
+from curriculum.run_dir import CsvLog, load_checkpoint, save_checkpoint, write_json, RunDirError
+from curriculum.stages import stage_env
+from envs import layout, make_vec_env
+from envs.config import SimConfig
+from rewards import Reward, RewardConfig, TermConfig
+
+CHECKPOINT_FORMAT = 1
+EVAL_COLUMNS = ["eval", "episode", "stage", "stage_name", "final_stage_episode", "env_steps",
+                "success_rate", "mean_return", "mean_length"]
+
+
+class TrainingError(RuntimeError):
+    """Training cannot go on (NaN in the learner); the last good checkpoint is kept."""
+
+
+class Pruned(Exception):
+    """Raised by a report hook to stop a run early (Optuna pruning)."""
+
+
+def stage_reward(base: RewardConfig, overrides) -> RewardConfig:
+    terms = {k: TermConfig(v.weight if hasattr(v, "weight") else v["weight"]) for k, v in base.terms.items()}
+    for name, weight in overrides.items():
+        terms[name] = TermConfig(weight)
+    return RewardConfig(name=base.name, terms=terms)
+
+
+class Progress:
+    """One refreshing terminal line when stderr is a TTY; otherwise only stage changes."""
+
+    def __init__(self, enabled: bool, planned: int):
+        self.tty = enabled and sys.stderr.isatty()
+        self.planned, self.last = planned, 0.0
+
+    def update(self, stage, episode, rate, steps_per_s, start_time) -> None:
+        now = time.time()
+        if not self.tty or now - self.last < 0.5:
+            return
+        self.last = now
+        eta = (self.planned - episode) * (now - start_time) / episode if episode else float("nan")
+        sys.stderr.write(f"\r[{stage}] episode {episode}/{self.planned}  success {rate:5.1%}  "
+                         f"{steps_per_s:7.0f} steps/s  ETA {eta / 60:6.1f} min ")
+        sys.stderr.flush()
+
+    def message(self, text: str) -> None:
+        sys.stderr.write(("\n" if self.tty else "") + text + "\n")
+        sys.stderr.flush()
+
+
+class Orchestrator:
+    def __init__(self, cfg: ExperimentConfig, run_dir: Path, resume: bool = False,
+                 report: Optional[Callable[[int, float], None]] = None):
+        self.cfg, self.run_dir = cfg, Path(run_dir)
+        self.report = report  # called as report(total_episodes, eval_success_rate) after each eval
+        self.stages = list(cfg.curriculum.stages.items())
+        self.stage_envs = [stage_env(cfg.env, s, n) for n, s in self.stages]
+        self.stage_rewards = [Reward(stage_reward(cfg.reward, s.reward)) for _, s in self.stages]
+        self.terms = sorted({t for r in self.stage_rewards for t in r.names})
+        self.columns = (["episode", "stage", "stage_name", "stage_episode", "env_steps", "length",
+                         "success", "return", "extrinsic", "shaping"] + [f"r_{t}" for t in self.terms]
+                        + ["touched_0", "touched_1", "goal", "own_goal", "ball_out", "timeout", "wall_seconds"])
+        obs_dim = layout.obs_dim(cfg.env.max_defenders)
+        self.agent = Reinforce(cfg.agent, obs_dim, cfg.sim.num_envs, seed=cfg.seed)
+        self.state = dict(stage=0, episodes=0, env_steps=0, evals=0, wall=0.0, stage_log=[],
+                          last_eval=None, final_window=[])
+        self.resume_point = None
+        if resume:
+            ck = load_checkpoint(self.run_dir)
+            self.agent.load_state_dict(ck["agent"])
+            self.state = ck["progress"]
+            if ck["mid_stage"]:
+                if ck["env"] is None:
+                    raise RunDirError(f"resume={self.run_dir}: the run used sim=composer, whose "
+                                      "environments are not checkpointed; resume needs sim=batch")
+                self.resume_point = ck
+        keep = self.state["episodes"] if resume else 0
+        self.metrics = CsvLog(self.run_dir / "metrics.csv", self.columns, keep_rows=keep)
+        self.evals = CsvLog(self.run_dir / "eval.csv", EVAL_COLUMNS, keep_rows=self.state["evals"] if resume else 0)
+        self.planned = sum(s.episodes if s.episodes is not None else s.max_episodes for _, s in self.stages)
+        self.progress = Progress(cfg.progress, self.planned)
+
+    # --- the run ------------------------------------------------------------------
+    def run(self) -> dict:
+        self.t0 = time.time() - self.state["wall"]
+        status = "finished"
+        try:
+            while self.state["stage"] < len(self.stages):
+                self._run_stage(self.state["stage"])
+        except Pruned:
+            status = "pruned"
+        finally:
+            self.metrics.close()
+            self.evals.close()
+        summary = self._summary(status)
+        write_json(self.run_dir / "summary.json", summary)
+        return summary
+
+    def _run_stage(self, si: int) -> None:
+        cfg, st = self.cfg, self.state
+        name, stage = self.stages[si]
+        reward = self.stage_rewards[si]
+        env = make_vec_env(self.stage_envs[si], cfg.sim, seed=cfg.seed * 1000 + si)
+        n = env.num_envs
+        promo = Promotion(stage)
+        if self.resume_point is not None:
+            ck, self.resume_point = self.resume_point, None
+            env.load_state_dict(ck["env"])
+            obs, acc = ck["obs"], ck["acc"]
+            promo.load_state_dict(ck["promotion"])
+        else:
+            obs = env.reset()
+            self.agent.resize(n)
+            if si > 0 and cfg.curriculum.reset_optimizer:
+                self.agent.reset_optimizers()
+            acc = np.zeros((n, len(reward.names)))
+            st.setdefault("stage_start", {})[name] = st["episodes"] + 1
+            self.progress.message(f"stage {si} '{name}': env {dict(stage.env)}")
+        rate_t0, rate_steps = time.time(), 0
+        next_checkpoint = (st["episodes"] // cfg.checkpoint_every + 1) * cfg.checkpoint_every
+        promoted = None
+        while promoted is None:
+            self.agent.observe(obs)
+            actions, u = self.agent.act(obs)
+            next_obs, ev = env.step(actions)
+            per_term = reward(ev)
+            self.agent.record(obs, u, per_term.sum(1))
+            acc += per_term
+            obs = next_obs
+            st["env_steps"] += n
+            rate_steps += n
+            eval_due = False
+            for i in np.flatnonzero(ev.done):
+                self.agent.finish(i)
+                st["episodes"] += 1
+                self._write_row(si, name, promo.count + 1, ev, i, acc[i], reward,
+                                length=len(self.agent.pending[-1][2]))
+                acc[i] = 0.0
+                promoted = promo.add(bool(ev.success[i]))
+                if si == len(self.stages) - 1:
+                    st["final_window"] = (st["final_window"] + [bool(ev.success[i])])[-stage.window:]
+                if cfg.eval.every and st["episodes"] % cfg.eval.every == 0:
+                    eval_due = True
+                if promoted:
+                    break
+            if self.agent.ready() or (promoted and self.agent.pending):
+                self._update()
+            if eval_due:
+                self._evaluate(si, name, promo.count)
+            if promoted:
+                st["stage_log"].append({"name": name, "index": si, "first_episode": st["stage_start"][name],
+                                        "last_episode": st["episodes"], "episodes": promo.count,
+                                        "promoted_by": promoted, "final_success_rate": promo.success_rate()})
+                write_json(self.run_dir / "stages.json", st["stage_log"])
+                st["stage"] = si + 1
+                self.progress.message(f"stage '{name}' ended after {promo.count} episodes: rule "
+                                      f"'{promoted}' (success {promo.success_rate():.1%} over the window)")
+                self._checkpoint(None, None, None, None)
+            elif st["episodes"] >= next_checkpoint:
+                self._checkpoint(env, obs, acc, promo)
+                next_checkpoint += cfg.checkpoint_every
+            self.progress.update(name, st["episodes"], promo.success_rate(),
+                                 rate_steps / max(time.time() - rate_t0, 1e-9), self.t0)
+        env.close()
+
+    def _write_row(self, si, name, stage_episode, ev, i, acc_i, reward, length) -> None:
+        st = self.state
+        per_term = dict(zip(reward.names, acc_i))
+        extrinsic, shaping = reward.split(acc_i)
+        row = {"episode": st["episodes"], "stage": si, "stage_name": name, "stage_episode": stage_episode,
+               "env_steps": st["env_steps"], "length": length,
+               "success": int(ev.success[i]), "return": float(acc_i.sum()), "extrinsic": float(extrinsic),
+               "shaping": float(shaping), "touched_0": int(ev.touched[i, 0]), "touched_1": int(ev.touched[i, 1]),
+               "goal": int(ev.goal[i]), "own_goal": int(ev.own_goal[i]), "ball_out": int(ev.ball_out[i]),
+               "timeout": int(ev.timeout[i]), "wall_seconds": round(time.time() - self.t0, 3)}
+        for t in self.terms:
+            row[f"r_{t}"] = float(per_term.get(t, 0.0))
+        self.metrics.write(row)
+
+    def _update(self) -> None:
+        stats = self.agent.update()
+        if not (np.isfinite(stats["policy_loss"]) and np.isfinite(stats["value_loss"]) and self.agent.finite()):
+            raise TrainingError(f"NaN in the learner at episode {self.state['episodes']} "
+                                f"(policy loss {stats['policy_loss']}, value loss {stats['value_loss']}); "
+                                f"the last good checkpoint is {self.run_dir / 'checkpoints/last.pt'}")
+
+    def _evaluate(self, si: int, name: str, stage_episodes: int) -> None:
+        """N episodes on the final stage's scenario, from fresh environments."""
+        cfg, st = self.cfg, self.state
+        k = st["evals"]
+        sim = dataclasses.replace(cfg.sim, num_envs=cfg.eval.episodes)
+        env = make_vec_env(self.stage_envs[-1], sim, seed=10_000_019 + cfg.seed * 1000 + k)
+        reward = self.stage_rewards[-1]
+        rng = np.random.default_rng([cfg.seed, k, 17])
+        obs = env.reset()
+        done = np.zeros(env.num_envs, bool)
+        success, ret, length = np.zeros_like(done), np.zeros(env.num_envs), np.zeros(env.num_envs)
+        while not done.all():
+            actions, _ = self.agent.act(obs, greedy=cfg.eval.greedy, rng=rng)
+            obs, ev = env.step(actions)
+            live = ~done
+            ret[live] += reward(ev).sum(1)[live]
+            length[live] += 1
+            success |= ev.success & live
+            done |= ev.done
+        env.close()
+        final = si == len(self.stages) - 1
+        st["evals"] += 1
+        st["last_eval"] = float(success.mean())
+        self.evals.write({"eval": k, "episode": st["episodes"], "stage": si, "stage_name": name,
+                          "final_stage_episode": stage_episodes if final else 0, "env_steps": st["env_steps"],
+                          "success_rate": float(success.mean()), "mean_return": float(ret.mean()),
+                          "mean_length": float(length.mean())})
+        self.evals.flush()
+        if self.report is not None:
+            self.report(st["episodes"], float(success.mean()))
+
+    def _checkpoint(self, env, obs, acc, promo) -> None:
+        """Everything the loop needs to go on exactly; env None at a stage boundary. Composer
+        environments cannot be saved, so their runs resume only from stage boundaries."""
+        self.metrics.flush()
+        self.evals.flush()
+        self.state["wall"] = time.time() - self.t0
+        save_checkpoint(self.run_dir, {
+            "format": CHECKPOINT_FORMAT, "progress": self.state, "agent": self.agent.state_dict(),
+            "env": env.state_dict() if hasattr(env, "state_dict") else None,
+            "obs": obs, "acc": acc, "promotion": None if promo is None else promo.state_dict(),
+            "mid_stage": env is not None})
+
+    def objective(self) -> float:
+        train = float(np.mean(self.state["final_window"])) if self.state["final_window"] else 0.0
+        use_eval = self.cfg.objective == "eval" or (self.cfg.objective == "auto" and self.cfg.eval.every > 0)
+        if use_eval and self.state["last_eval"] is not None:
+            return self.state["last_eval"]
+        return train
+
+    def _summary(self, status: str) -> dict:
+        st = self.state
+        return {"status": status, "objective": self.objective(),
+                "final_success_rate": float(np.mean(st["final_window"])) if st["final_window"] else 0.0,
+                "last_eval_success_rate": st["last_eval"], "episodes": st["episodes"],
+                "env_steps": st["env_steps"], "wall_seconds": round(time.time() - self.t0, 2),
+                "stages": st["stage_log"], "seed": self.cfg.seed}

@@ -1,0 +1,94 @@
+"""Files of a run directory: metrics.csv, eval.csv, stages.json, summary.json, checkpoints/.
+
+JSON files and checkpoints are written to a temporary file and renamed, so a kill
+leaves either the old or the new file, never half of one.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from pathlib import Path
+from typing import List
+
+import torch
+
+CHECKPOINT = "checkpoints/last.pt"
+
+
+class RunDirError(RuntimeError):
+    """A run directory that cannot be used: the message says what is wrong."""
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def write_json(path: Path, obj) -> None:
+    write_atomic(path, (json.dumps(obj, indent=2, default=float) + "\n").encode())
+
+
+class CsvLog:
+    """Append-only CSV with a fixed header; rows are flushed as written."""
+
+    def __init__(self, path: Path, columns: List[str], keep_rows: int = 0):
+        self.path, self.columns = path, columns
+        if keep_rows and path.exists():
+            self._truncate(keep_rows)
+            self.rows = keep_rows
+            self.f = open(path, "a", newline="")
+        else:
+            self.rows = 0
+            self.f = open(path, "w", newline="")
+            self.f.write(",".join(columns) + "\n")
+        self.writer = csv.DictWriter(self.f, fieldnames=columns, extrasaction="ignore")
+
+    def _truncate(self, keep_rows: int) -> None:
+        """Keep the header and the first keep_rows rows (those the checkpoint accounts for)."""
+        with open(self.path, newline="") as f:
+            lines = f.read().splitlines(keepends=True)
+        if len(lines) - 1 < keep_rows:
+            raise RunDirError(f"{self.path} has {len(lines) - 1} rows but the checkpoint expects "
+                              f"{keep_rows}: the run directory was modified")
+        write_atomic(self.path, "".join(lines[:keep_rows + 1]).encode())
+
+    def write(self, row: dict) -> None:
+        self.writer.writerow(row)
+        self.rows += 1
+
+    def flush(self) -> None:
+        self.f.flush()
+        os.fsync(self.f.fileno())
+
+    def close(self) -> None:
+        self.f.close()
+
+
+def save_checkpoint(run_dir: Path, state: dict) -> None:
+    buf = io.BytesIO()
+    torch.save(state, buf)
+    write_atomic(run_dir / CHECKPOINT, buf.getvalue())
+
+
+def load_checkpoint(run_dir: Path) -> dict:
+    if not run_dir.is_dir():
+        raise RunDirError(f"resume={run_dir}: no such run directory")
+    path = run_dir / CHECKPOINT
+    if not path.exists():
+        raise RunDirError(f"resume={run_dir}: no checkpoint at {path} (the run stopped before its "
+                          "first checkpoint; start it again instead)")
+    try:
+        state = torch.load(path, weights_only=False)
+    except Exception as e:  # torch raises several types for a damaged file
+        raise RunDirError(f"resume={run_dir}: checkpoint {path} is corrupt ({type(e).__name__}: "
+                          f"{str(e).splitlines()[0][:120]})") from None
+    if not isinstance(state, dict) or "format" not in state:
+        raise RunDirError(f"resume={run_dir}: {path} is not a stepwise checkpoint")
+    return state

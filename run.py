@@ -1,0 +1,78 @@
+"""stepwise's entry point: python run.py [group=option ...] [key=value ...]
+
+Composes conf/config.yaml with Hydra, validates it, runs the curriculum and
+returns the run's objective (a float) for sweepers. `resume=<run dir>`
+continues a stopped run from its last checkpoint, with the config saved in
+that directory (other overrides are ignored).
+"""
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "disable")
+
+import hydra  # noqa: E402
+from hydra.core.config_store import ConfigStore  # noqa: E402
+from hydra.core.hydra_config import HydraConfig  # noqa: E402
+from omegaconf import OmegaConf  # noqa: E402
+
+from curriculum.experiment import ExperimentConfig, validate  # noqa: E402
+from curriculum.orchestrator import Orchestrator, TrainingError  # noqa: E402
+from curriculum.run_dir import RunDirError, load_checkpoint, write_json  # noqa: E402
+from envs.config import ConfigError  # noqa: E402
+
+ConfigStore.instance().store(name="stepwise_schema", node=ExperimentConfig)
+
+
+def fail(message: str) -> None:
+    print(f"stepwise: error: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
+def train(cfg: ExperimentConfig, run_dir: Path, resume: bool = False, report=None) -> float:
+    """Run (or continue) one experiment in run_dir; return its objective."""
+    orch = Orchestrator(validate(cfg), run_dir, resume=resume, report=report)
+    try:
+        summary = orch.run()
+    except TrainingError as e:
+        write_json(run_dir / "summary.json", {**orch._summary("failed"), "reason": str(e)})
+        raise
+    return float(summary["objective"])
+
+
+def resume_run(run_dir: str) -> float:
+    path = Path(run_dir)
+    saved = path / ".hydra" / "config.yaml"
+    load_checkpoint(path)  # fails first, and clearly, on a missing dir or a bad checkpoint
+    if not saved.exists():
+        raise RunDirError(f"resume={run_dir}: {saved} is missing, so the run's config is unknown")
+    cfg = OmegaConf.merge(OmegaConf.structured(ExperimentConfig), OmegaConf.load(saved))
+    return train(OmegaConf.to_object(cfg), path, resume=True)
+
+
+@hydra.main(config_path="conf", config_name="config", version_base="1.3")
+def main(cfg) -> float:
+    try:
+        return train(OmegaConf.to_object(cfg), Path(HydraConfig.get().runtime.output_dir))
+    except (ConfigError, RunDirError) as e:
+        fail(str(e))
+
+
+def _resume_arg(argv):
+    for arg in argv[1:]:
+        if arg.startswith("resume=") and arg != "resume=null":
+            return arg.split("=", 1)[1]
+    return None
+
+
+if __name__ == "__main__":
+    target = _resume_arg(sys.argv)
+    if target:  # before Hydra, so nothing is created or overwritten in the run directory
+        try:
+            print(resume_run(target))
+        except (ConfigError, RunDirError) as e:
+            fail(str(e))
+    else:
+        main()
