@@ -21,6 +21,7 @@ from omegaconf import OmegaConf  # noqa: E402
 from curriculum.experiment import ExperimentConfig, validate  # noqa: E402
 from curriculum.orchestrator import Orchestrator, TrainingError  # noqa: E402
 from curriculum.run_dir import RunDirError, load_checkpoint, write_json  # noqa: E402
+from curriculum.stages import check_stage_keys  # noqa: E402
 from envs.config import ConfigError  # noqa: E402
 
 ConfigStore.instance().store(name="stepwise_schema", node=ExperimentConfig)
@@ -55,6 +56,7 @@ def resume_run(run_dir: str) -> float:
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")
 def main(cfg) -> float:
     try:
+        check_stage_keys(cfg.curriculum.stages)
         return train(OmegaConf.to_object(cfg), Path(HydraConfig.get().runtime.output_dir))
     except (ConfigError, RunDirError) as e:
         fail(str(e))

@@ -51,16 +51,20 @@ def stage_env(base: EnvConfig, stage: StageConfig, name: str) -> EnvConfig:
         raise ConfigError(f"curriculum.stages.{name}: {e}") from None
 
 
+def check_stage_keys(stages) -> None:
+    """Stage keys as written (a mapping of mappings): typed configs drop unknown ones silently."""
+    for name, stage in stages.items():
+        unknown = sorted(set(stage) - set(STAGE_KEYS))
+        if unknown:
+            raise ConfigError(f"curriculum.stages.{name}.{unknown[0]}: unknown stage key; "
+                              f"allowed: {', '.join(STAGE_KEYS)}")
+
+
 def validate_curriculum(cfg: CurriculumConfig, base_env: EnvConfig) -> None:
     if not cfg.stages:
         raise ConfigError("curriculum.stages is empty: a curriculum needs at least one stage")
     for name, s in cfg.stages.items():
         where = f"curriculum.stages.{name}"
-        if not isinstance(s, StageConfig):
-            unknown = sorted(set(s) - set(STAGE_KEYS))
-            if unknown:
-                raise ConfigError(f"{where}.{unknown[0]}: unknown stage key; allowed: {', '.join(STAGE_KEYS)}")
-            continue
         if s.episodes is None and s.max_episodes is None:
             raise ConfigError(f"{where}: set episodes or max_episodes, so the stage is sure to end")
         for key in ("episodes", "max_episodes", "window"):

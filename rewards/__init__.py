@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Dict, Iterable
+from typing import Any, Dict, Iterable
 
 import numpy as np
 
@@ -19,7 +19,8 @@ class TermConfig:
 @dataclass
 class RewardConfig:
     name: str = "shaped"
-    terms: Dict[str, TermConfig] = field(default_factory=dict)
+    # term name -> {weight: w}; untyped so that `+reward.terms.<new>.weight=w` can add a term
+    terms: Dict[str, Any] = field(default_factory=dict)
 
 
 class Reward:
@@ -35,7 +36,7 @@ class Reward:
         for name, tcfg in cfg.terms.items():
             if name not in TERMS:
                 raise ConfigError(f"reward.terms.{name}: unknown term; known terms: {', '.join(TERMS)}")
-            weight = tcfg["weight"] if isinstance(tcfg, dict) else getattr(tcfg, "weight", tcfg)
+            weight = tcfg.get("weight") if isinstance(tcfg, dict) else getattr(tcfg, "weight", None)
             if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not np.isfinite(weight):
                 raise ConfigError(f"reward.terms.{name}.weight={weight!r}: must be a finite number")
             missing = [e for e in TERMS[name].needs if e not in emits]

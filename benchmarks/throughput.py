@@ -1,0 +1,109 @@
+"""Simulation and training throughput, measured side by side in one run.
+
+    python benchmarks/throughput.py [--seconds 3] [--threads 2] [--sizes 1,16,64,256]
+
+Prints, for 2v0, 2v1 and 2v2: composer control steps/s (1 env); the batch backend's
+control steps/s summed over N environments (observations and events included);
+raw mujoco.batch stepping of the same compiled model (5 substeps per control step,
+nothing else) as the ceiling; and end-to-end REINFORCE training env-steps/s. Ratios
+are to composer and to the ceiling at the same N.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "disable")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+from agents.reinforce import AgentConfig, Reinforce  # noqa: E402
+from envs.batch_backend import BatchVecEnv  # noqa: E402
+from envs.composer_backend import ComposerVecEnv  # noqa: E402
+from envs.config import EnvConfig  # noqa: E402
+
+
+def timed(step, seconds: float, per_call: int) -> float:
+    step()  # warm up
+    t0, n = time.perf_counter(), 0
+    while time.perf_counter() - t0 < seconds:
+        step()
+        n += per_call
+    return n / (time.perf_counter() - t0)
+
+
+def composer_rate(cfg, seconds):
+    env = ComposerVecEnv(cfg, 1, 0)
+    env.reset()
+    rng = np.random.default_rng(0)
+    return timed(lambda: env.step(rng.uniform(-1, 1, (1, 2, 3))), seconds, 1)
+
+
+def batch_rate(cfg, n, threads, seconds):
+    env = BatchVecEnv(cfg, n, 0, nthread=threads)
+    env.reset()
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (n, 2, 3))
+    return timed(lambda: env.step(actions), seconds, n)
+
+
+def raw_rate(cfg, n, threads, seconds):
+    env = BatchVecEnv(cfg, n, 0, nthread=threads)
+    env.reset()
+    substeps = cfg.substeps
+    return timed(lambda: [env.batch.step(nstep=1) for _ in range(substeps)], seconds, n)
+
+
+def training_rate(cfg, n, threads, seconds):
+    env = BatchVecEnv(cfg, n, 0, nthread=threads)
+    agent = Reinforce(AgentConfig(), env.obs_dim, n)
+    obs = env.reset()
+
+    def step():
+        nonlocal obs
+        agent.observe(obs)
+        actions, u = agent.act(obs)
+        nxt, ev = env.step(actions)
+        agent.record(obs, u, ev.touch.sum(1).astype(float))
+        for i in np.flatnonzero(ev.done):
+            agent.finish(i)
+        if agent.ready():
+            agent.update()
+        obs = nxt
+    return timed(step, seconds, n)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--seconds", type=float, default=3.0, help="measuring time per cell")
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--sizes", default="1,16,64,256")
+    p.add_argument("--train-envs", type=int, default=32)
+    args = p.parse_args()
+    torch.set_num_threads(1)
+    sizes = [int(s) for s in args.sizes.split(",")]
+    print(f"threads={args.threads}, {args.seconds:.0f} s per cell; control steps/s summed over environments")
+    print("| scenario | backend | N | steps/s | x composer | % of ceiling |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for d in (0, 1, 2):
+        cfg = EnvConfig(defenders=d)
+        name = f"2v{d}"
+        comp = composer_rate(cfg, args.seconds)
+        print(f"| {name} | composer | 1 | {comp:.0f} | 1.0 | |")
+        for n in sizes:
+            raw = raw_rate(cfg, n, args.threads, args.seconds)
+            bat = batch_rate(cfg, n, args.threads, args.seconds)
+            print(f"| {name} | raw mj_step (ceiling) | {n} | {raw:.0f} | {raw / comp:.1f} | 100 |")
+            print(f"| {name} | batch + obs + events | {n} | {bat:.0f} | {bat / comp:.1f} | {100 * bat / raw:.0f} |")
+        tr = training_rate(cfg, args.train_envs, args.threads, args.seconds * 2)
+        print(f"| {name} | training (REINFORCE) | {args.train_envs} | {tr:.0f} | {tr / comp:.1f} | |")
+        sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()

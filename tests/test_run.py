@@ -1,0 +1,144 @@
+"""run.py end to end on the real scenarios: files, resume after SIGKILL, bad input."""
+import csv
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ["env.time_limit=1.0", "sim.num_envs=4", "eval.every=8", "eval.episodes=2", "checkpoint_every=4",
+        "curriculum.stages.no_defenders.episodes=10", "curriculum.stages.one_defender.episodes=9",
+        "curriculum.stages.two_defenders.episodes=11", "progress=false"]
+
+
+def run(args, timeout=600, **kw):
+    env = {**os.environ, "MUJOCO_GL": "disable"}
+    return subprocess.run([sys.executable, "run.py", *args], cwd=ROOT, env=env, capture_output=True,
+                          text=True, timeout=timeout, **kw)
+
+
+def rows(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def without_wall(table):
+    return [{k: v for k, v in r.items() if k != "wall_seconds"} for r in table]
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "tiny"
+    res = run(TINY + [f"hydra.run.dir={out}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    return out, res
+
+
+def test_a_tiny_three_stage_run_writes_every_file_consistently(tiny_run):
+    out, res = tiny_run
+    for name in (".hydra/config.yaml", "metrics.csv", "eval.csv", "stages.json", "summary.json",
+                 "checkpoints/last.pt"):
+        assert (out / name).exists(), name
+    metrics = rows(out / "metrics.csv")
+    assert [int(r["episode"]) for r in metrics] == list(range(1, 31))
+    stages = json.loads((out / "stages.json").read_text())
+    assert [(s["name"], s["first_episode"], s["last_episode"], s["promoted_by"]) for s in stages] == [
+        ("no_defenders", 1, 10, "episodes"), ("one_defender", 11, 19, "episodes"),
+        ("two_defenders", 20, 30, "episodes")]
+    for s in stages:
+        mine = [r for r in metrics if r["stage_name"] == s["name"]]
+        assert [int(r["stage_episode"]) for r in mine] == list(range(1, s["episodes"] + 1))
+    for r in metrics:
+        assert float(r["return"]) == pytest.approx(float(r["extrinsic"]) + float(r["shaping"]))
+        terms = float(r["r_goal_after_all_touched"]) + float(r["r_first_touch"]) + float(r["r_second_touch"])
+        assert float(r["return"]) == pytest.approx(terms)
+        assert 1 <= int(r["length"]) <= 40
+        assert int(r["timeout"]) == (int(r["length"]) == 40 and not int(r["goal"]) and not int(r["own_goal"]))
+    env_steps = [int(r["env_steps"]) for r in metrics]
+    assert env_steps == sorted(env_steps)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["episodes"] == 30 and summary["status"] == "finished"
+    assert summary["env_steps"] >= sum(int(r["length"]) for r in metrics)
+    evals = rows(out / "eval.csv")
+    # an evaluation runs after the control step in which a multiple of eval.every was crossed
+    assert [int(e["episode"]) // 8 for e in evals] == [1, 2, 3]
+    assert all(int(e["episode"]) - 8 * (k + 1) < 4 for k, e in enumerate(evals))
+    assert summary["objective"] == pytest.approx(float(evals[-1]["success_rate"]))
+
+
+def test_kill_and_resume_matches_the_uninterrupted_run_row_for_row(tiny_run, tmp_path):
+    ref, _ = tiny_run
+    out = tmp_path / "killed"
+    env = {**os.environ, "MUJOCO_GL": "disable"}
+    proc = subprocess.Popen([sys.executable, "run.py", *TINY, f"hydra.run.dir={out}"], cwd=ROOT, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ck = out / "checkpoints" / "last.pt"
+    deadline = time.time() + 300
+    while time.time() < deadline:  # kill after a mid-stage checkpoint in the second stage
+        if ck.exists() and (out / "stages.json").exists():
+            try:
+                state = torch.load(ck, weights_only=False)
+            except Exception:
+                state = None
+            if state and state["mid_stage"] and state["progress"]["stage"] >= 1:
+                break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert len(rows(out / "metrics.csv")) < 30, "the run finished before it was killed"
+    res = run([f"resume={out}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert without_wall(rows(out / "metrics.csv")) == without_wall(rows(ref / "metrics.csv"))
+    assert rows(out / "eval.csv") == rows(ref / "eval.csv")
+    assert json.loads((out / "stages.json").read_text()) == json.loads((ref / "stages.json").read_text())
+
+
+def snapshot(d: Path):
+    return {p.relative_to(d): hashlib.sha256(p.read_bytes()).hexdigest() for p in d.rglob("*") if p.is_file()}
+
+
+def test_corrupt_checkpoint_is_a_clear_error_and_changes_nothing(tiny_run, tmp_path):
+    import shutil
+    out = tmp_path / "corrupt"
+    shutil.copytree(tiny_run[0], out)
+    (out / "checkpoints" / "last.pt").write_bytes(b"not a checkpoint")
+    before = snapshot(out)
+    res = run([f"resume={out}"])
+    assert res.returncode == 2
+    assert "checkpoint" in res.stderr and "corrupt" in res.stderr
+    assert snapshot(out) == before
+
+
+def test_missing_run_directory_is_a_clear_error(tmp_path):
+    res = run([f"resume={tmp_path / 'nope'}"])
+    assert res.returncode == 2 and "no such run directory" in res.stderr
+    assert not (tmp_path / "nope").exists()
+
+
+@pytest.mark.parametrize("override,needle", [
+    (["curriculum=empty"], "curriculum.stages is empty"),
+    (["+curriculum.stages.no_defenders.patience=3"], "patience"),
+    (["curriculum=threshold", "curriculum.stages.no_defenders.threshold=1.5"],
+     "curriculum.stages.no_defenders.threshold=1.5: must be in [0, 1]"),
+    (["curriculum=threshold", "curriculum.stages.one_defender.min_episodes=20000"],
+     "curriculum.stages.one_defender.min_episodes=20000 is above max_episodes=10000"),
+    (["+curriculum.stages.one_defender.env.goalkeepers=1"],
+     "curriculum.stages.one_defender.env.goalkeepers: the scenario has no option 'goalkeepers'"),
+    (["+curriculum.stages.one_defender.env.defenders=5"], "env.defenders=5"),
+    (["reward.terms.first_touch.weight=abc"], "first_touch.weight"),
+    (["+reward.terms.kick.weight=1"], "reward.terms.kick: unknown term"),
+])
+def test_bad_config_fails_before_training_with_one_clear_message(override, needle, tmp_path):
+    (tmp_path / "curriculum").mkdir()
+    (tmp_path / "curriculum" / "empty.yaml").write_text("name: empty\nstages: {}\n")
+    res = run(override + [f"hydra.run.dir={tmp_path / 'bad'}", "--config-dir", str(tmp_path)], timeout=120)
+    assert res.returncode != 0
+    assert needle in res.stderr, res.stderr[-1500:]
+    assert not (tmp_path / "bad" / "metrics.csv").exists()
