@@ -140,10 +140,13 @@ class Reinforce:
         self.policy_opt = OPTIMIZERS[self.cfg.policy_optimizer](policy_params, lr=self.cfg.policy_lr)
         self.value_opt = OPTIMIZERS[self.cfg.value_optimizer](self.net.values.parameters(), lr=self.cfg.value_lr)
 
-    def resize(self, num_envs: int) -> None:
-        """Drop in-progress episodes (a new stage starts fresh environments)."""
-        self.num_envs = num_envs
-        self.episodes = [([], [], []) for _ in range(num_envs)]  # obs, u, reward per env
+    def resize(self, num_envs: int, max_steps: int = 400) -> None:
+        """Drop in-progress episodes (a new stage starts fresh environments). Steps are kept
+        in (max_steps, N, ...) arrays with one write cursor per environment, so recording
+        a step is one vectorised write for all environments."""
+        self.num_envs, self.max_steps = num_envs, max_steps
+        self.buf = None  # allocated on the first record, when shapes are known
+        self.cursor = np.zeros(num_envs, int)
         self.pending = []  # finished episodes: (obs (T, A, D), u (T, A, 3), returns (T,))
 
     # --- acting ---------------------------------------------------------------
@@ -163,22 +166,27 @@ class Reinforce:
             self.net.norm.update(obs.reshape(-1, obs.shape[-1]))
 
     def record(self, obs: np.ndarray, u: np.ndarray, reward: np.ndarray) -> None:
-        for i in range(self.num_envs):
-            o, a, r = self.episodes[i]
-            o.append(obs[i])
-            a.append(u[i])
-            r.append(reward[i])
+        if self.buf is None:
+            shape = (self.max_steps, self.num_envs)
+            self.buf = {"obs": np.zeros(shape + obs.shape[1:]), "u": np.zeros(shape + u.shape[1:]),
+                        "reward": np.zeros(shape)}
+        envs = np.arange(self.num_envs)
+        self.buf["obs"][self.cursor, envs] = obs
+        self.buf["u"][self.cursor, envs] = u
+        self.buf["reward"][self.cursor, envs] = reward
+        self.cursor += 1
 
     def finish(self, i: int) -> None:
         """Environment i's episode ended: compute its returns and queue it for an update."""
-        obs, u, rewards = self.episodes[i]
-        returns = np.zeros(len(rewards))
+        T = self.cursor[i]
+        rewards = self.buf["reward"][:T, i]
+        returns = np.zeros(T)
         g = 0.0
-        for t in range(len(rewards) - 1, -1, -1):
+        for t in range(T - 1, -1, -1):
             g = rewards[t] + self.cfg.gamma * g
             returns[t] = g
-        self.pending.append((np.array(obs), np.array(u), returns))
-        self.episodes[i] = ([], [], [])
+        self.pending.append((self.buf["obs"][:T, i].copy(), self.buf["u"][:T, i].copy(), returns))
+        self.cursor[i] = 0
 
     # --- learning ---------------------------------------------------------------
     def ready(self) -> bool:
@@ -212,13 +220,13 @@ class Reinforce:
     def state_dict(self) -> dict:
         return {"net": self.net.state_dict(), "policy_opt": self.policy_opt.state_dict(),
                 "value_opt": self.value_opt.state_dict(), "rng": self.rng.bit_generator.state,
-                "episodes": self.episodes, "pending": self.pending}
+                "buf": self.buf, "cursor": self.cursor, "max_steps": self.max_steps, "pending": self.pending}
 
     def load_state_dict(self, state: dict) -> None:
         self.net.load_state_dict(state["net"])
         self.policy_opt.load_state_dict(state["policy_opt"])
         self.value_opt.load_state_dict(state["value_opt"])
         self.rng.bit_generator.state = state["rng"]
-        self.episodes = state["episodes"]
-        self.num_envs = len(self.episodes)
+        self.buf, self.cursor, self.max_steps = state["buf"], state["cursor"], state["max_steps"]
+        self.num_envs = len(self.cursor)
         self.pending = state["pending"]

@@ -129,7 +129,7 @@ class Orchestrator:
             promo.load_state_dict(ck["promotion"])
         else:
             obs = env.reset()
-            self.agent.resize(n)
+            self.agent.resize(n, self.stage_envs[si].max_steps)
             if si > 0 and cfg.curriculum.reset_optimizer:
                 self.agent.reset_optimizers()
             acc = np.zeros((n, len(reward.names)))
