@@ -58,7 +58,7 @@ def main(cfg) -> float:
     try:
         check_stage_keys(cfg.curriculum.stages)
         return train(OmegaConf.to_object(cfg), Path(HydraConfig.get().runtime.output_dir))
-    except (ConfigError, RunDirError) as e:
+    except (ConfigError, RunDirError, TrainingError) as e:
         fail(str(e))
 
 
@@ -74,7 +74,7 @@ if __name__ == "__main__":
     if target:  # before Hydra, so nothing is created or overwritten in the run directory
         try:
             print(resume_run(target))
-        except (ConfigError, RunDirError) as e:
+        except (ConfigError, RunDirError, TrainingError) as e:
             fail(str(e))
     else:
         main()

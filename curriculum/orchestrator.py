@@ -39,7 +39,8 @@ class Pruned(Exception):
 
 
 def stage_reward(base: RewardConfig, overrides) -> RewardConfig:
-    terms = {k: TermConfig(v.weight if hasattr(v, "weight") else v["weight"]) for k, v in base.terms.items()}
+    """The base terms with the stage's weights set or added (rewards.Reward validates them)."""
+    terms = dict(base.terms)
     for name, weight in overrides.items():
         terms[name] = TermConfig(weight)
     return RewardConfig(name=base.name, terms=terms)

@@ -95,3 +95,12 @@ def test_bad_terms_fail_with_one_clear_message(terms, needle):
 def test_a_term_needing_an_event_the_scenario_lacks_is_named():
     with pytest.raises(ConfigError, match="reward.terms.first_touch needs event.*first_touch_by"):
         Reward(RewardConfig(terms={"first_touch": TermConfig(1.0)}), emits=("goal", "touched"))
+
+
+def test_a_stage_override_sets_and_adds_weights_and_keeps_the_rest():
+    from curriculum.orchestrator import stage_reward
+    base = RewardConfig(terms={k: {"weight": v} for k, v in SHAPED.items()})
+    r = Reward(stage_reward(base, {"first_touch": 0.5, "own_goal": -2.0}))
+    assert dict(zip(r.names, r.weights)) == {**SHAPED, "first_touch": 0.5, "own_goal": -2.0}
+    with pytest.raises(ConfigError, match="reward.terms.fist: unknown term"):
+        Reward(stage_reward(base, {"fist": 1.0}))
