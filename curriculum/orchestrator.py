@@ -12,7 +12,7 @@ import dataclasses
 import sys
 import time
 from pathlib import Path
-from typing import Callable, List, Optional
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -22,7 +22,6 @@ from curriculum.promotion import Promotion
 from curriculum.run_dir import CsvLog, load_checkpoint, save_checkpoint, write_json, RunDirError
 from curriculum.stages import stage_env
 from envs import layout, make_vec_env
-from envs.config import SimConfig
 from rewards import Reward, RewardConfig, TermConfig
 
 CHECKPOINT_FORMAT = 1
