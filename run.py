@@ -20,7 +20,7 @@ from omegaconf import OmegaConf  # noqa: E402
 
 from curriculum.experiment import ExperimentConfig, validate  # noqa: E402
 from curriculum.orchestrator import Orchestrator, TrainingError  # noqa: E402
-from curriculum.run_dir import RunDirError, load_checkpoint, write_json  # noqa: E402
+from curriculum.run_dir import RunDirError, load_checkpoint  # noqa: E402
 from curriculum.stages import check_stage_keys  # noqa: E402
 from envs.config import ConfigError  # noqa: E402
 
@@ -32,25 +32,20 @@ def fail(message: str) -> None:
     sys.exit(2)
 
 
-def train(cfg: ExperimentConfig, run_dir: Path, resume: bool = False, report=None) -> float:
-    """Run (or continue) one experiment in run_dir; return its objective."""
-    orch = Orchestrator(validate(cfg), run_dir, resume=resume, report=report)
-    try:
-        summary = orch.run()
-    except TrainingError as e:
-        write_json(run_dir / "summary.json", {**orch._summary("failed"), "reason": str(e)})
-        raise
+def train(cfg: ExperimentConfig, run_dir: Path, checkpoint=None, report=None) -> float:
+    """Run (or, from a loaded checkpoint, continue) one experiment in run_dir; return its objective."""
+    summary = Orchestrator(validate(cfg), run_dir, checkpoint=checkpoint, report=report).run()
     return float(summary["objective"])
 
 
 def resume_run(run_dir: str) -> float:
     path = Path(run_dir)
     saved = path / ".hydra" / "config.yaml"
-    load_checkpoint(path)  # fails first, and clearly, on a missing dir or a bad checkpoint
+    checkpoint = load_checkpoint(path)  # fails first, and clearly, on a missing dir or a bad checkpoint
     if not saved.exists():
         raise RunDirError(f"resume={run_dir}: {saved} is missing, so the run's config is unknown")
     cfg = OmegaConf.merge(OmegaConf.structured(ExperimentConfig), OmegaConf.load(saved))
-    return train(OmegaConf.to_object(cfg), path, resume=True)
+    return train(OmegaConf.to_object(cfg), path, checkpoint=checkpoint)
 
 
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")

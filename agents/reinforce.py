@@ -176,8 +176,9 @@ class Reinforce:
         self.buf["reward"][self.cursor, envs] = reward
         self.cursor += 1
 
-    def finish(self, i: int) -> None:
-        """Environment i's episode ended: compute its returns and queue it for an update."""
+    def finish(self, i: int) -> int:
+        """Environment i's episode ended: queue it, with its returns, for an update.
+        Returns the episode's length in steps."""
         T = self.cursor[i]
         rewards = self.buf["reward"][:T, i]
         returns = np.zeros(T)
@@ -187,6 +188,7 @@ class Reinforce:
             returns[t] = g
         self.pending.append((self.buf["obs"][:T, i].copy(), self.buf["u"][:T, i].copy(), returns))
         self.cursor[i] = 0
+        return int(T)
 
     # --- learning ---------------------------------------------------------------
     def ready(self) -> bool:

@@ -19,10 +19,10 @@ import numpy as np
 from agents.reinforce import Reinforce
 from curriculum.experiment import ExperimentConfig
 from curriculum.promotion import Promotion
-from curriculum.run_dir import CsvLog, load_checkpoint, save_checkpoint, write_json, RunDirError
+from curriculum.run_dir import CsvLog, RunDirError, save_checkpoint, write_json
 from curriculum.stages import stage_env
 from envs import layout, make_vec_env
-from rewards import Reward, RewardConfig, TermConfig
+from rewards import Reward, RewardConfig
 
 CHECKPOINT_FORMAT = 1
 EVAL_COLUMNS = ["eval", "episode", "stage", "stage_name", "final_stage_episode", "env_steps",
@@ -41,7 +41,7 @@ def stage_reward(base: RewardConfig, overrides) -> RewardConfig:
     """The base terms with the stage's weights set or added (rewards.Reward validates them)."""
     terms = dict(base.terms)
     for name, weight in overrides.items():
-        terms[name] = TermConfig(weight)
+        terms[name] = {"weight": weight}
     return RewardConfig(name=base.name, terms=terms)
 
 
@@ -68,7 +68,7 @@ class Progress:
 
 
 class Orchestrator:
-    def __init__(self, cfg: ExperimentConfig, run_dir: Path, resume: bool = False,
+    def __init__(self, cfg: ExperimentConfig, run_dir: Path, checkpoint: Optional[dict] = None,
                  report: Optional[Callable[[int, float], None]] = None):
         self.cfg, self.run_dir = cfg, Path(run_dir)
         self.report = report  # called as report(total_episodes, eval_success_rate) after each eval
@@ -83,36 +83,41 @@ class Orchestrator:
         self.agent = Reinforce(cfg.agent, obs_dim, cfg.sim.num_envs, seed=cfg.seed)
         self.state = dict(stage=0, episodes=0, env_steps=0, evals=0, wall=0.0, stage_log=[],
                           last_eval=None, final_window=[])
-        self.resume_point = None
-        if resume:
-            ck = load_checkpoint(self.run_dir)
-            self.agent.load_state_dict(ck["agent"])
-            self.state = ck["progress"]
-            if ck["mid_stage"]:
-                if ck["env"] is None:
+        self.resume_point = None  # a mid-stage checkpoint, consumed by the first _run_stage
+        if checkpoint is not None:  # from curriculum.run_dir.load_checkpoint
+            self.agent.load_state_dict(checkpoint["agent"])
+            self.state = checkpoint["progress"]
+            if checkpoint["mid_stage"]:
+                if checkpoint["env"] is None:
                     raise RunDirError(f"resume={self.run_dir}: the run used sim=composer, whose "
                                       "environments are not checkpointed; resume needs sim=batch")
-                self.resume_point = ck
-        keep = self.state["episodes"] if resume else 0
-        self.metrics = CsvLog(self.run_dir / "metrics.csv", self.columns, keep_rows=keep)
-        self.evals = CsvLog(self.run_dir / "eval.csv", EVAL_COLUMNS, keep_rows=self.state["evals"] if resume else 0)
+                self.resume_point = checkpoint
+        # rows the checkpoint accounts for are kept; later ones are replayed (0 on a fresh run)
+        self.metrics = CsvLog(self.run_dir / "metrics.csv", self.columns, keep_rows=self.state["episodes"])
+        self.evals = CsvLog(self.run_dir / "eval.csv", EVAL_COLUMNS, keep_rows=self.state["evals"])
         self.planned = sum(s.episodes if s.episodes is not None else s.max_episodes for _, s in self.stages)
         self.progress = Progress(cfg.progress, self.planned)
 
     # --- the run ------------------------------------------------------------------
     def run(self) -> dict:
         self.t0 = time.time() - self.state["wall"]
-        status = "finished"
+        status, reason = "finished", None
         try:
             while self.state["stage"] < len(self.stages):
                 self._run_stage(self.state["stage"])
         except Pruned:
             status = "pruned"
+        except TrainingError as e:
+            status, reason = "failed", str(e)
         finally:
             self.metrics.close()
             self.evals.close()
         summary = self._summary(status)
+        if reason:
+            summary["reason"] = reason
         write_json(self.run_dir / "summary.json", summary)
+        if reason:
+            raise TrainingError(reason)
         return summary
 
     def _run_stage(self, si: int) -> None:
@@ -150,10 +155,9 @@ class Orchestrator:
             rate_steps += n
             eval_due = False
             for i in np.flatnonzero(ev.done):
-                self.agent.finish(i)
+                length = self.agent.finish(i)
                 st["episodes"] += 1
-                self._write_row(si, name, promo.count + 1, ev, i, acc[i], reward,
-                                length=len(self.agent.pending[-1][2]))
+                self._write_row(si, name, promo.count + 1, ev, i, acc[i], reward, length)
                 acc[i] = 0.0
                 promoted = promo.add(bool(ev.success[i]))
                 if si == len(self.stages) - 1:
@@ -246,17 +250,20 @@ class Orchestrator:
             "obs": obs, "acc": acc, "promotion": None if promo is None else promo.state_dict(),
             "mid_stage": env is not None})
 
+    def _final_rate(self) -> float:
+        window = self.state["final_window"]
+        return float(np.mean(window)) if window else 0.0
+
     def objective(self) -> float:
-        train = float(np.mean(self.state["final_window"])) if self.state["final_window"] else 0.0
         use_eval = self.cfg.objective == "eval" or (self.cfg.objective == "auto" and self.cfg.eval.every > 0)
         if use_eval and self.state["last_eval"] is not None:
             return self.state["last_eval"]
-        return train
+        return self._final_rate()
 
     def _summary(self, status: str) -> dict:
         st = self.state
         return {"status": status, "objective": self.objective(),
-                "final_success_rate": float(np.mean(st["final_window"])) if st["final_window"] else 0.0,
+                "final_success_rate": self._final_rate(),
                 "last_eval_success_rate": st["last_eval"], "episodes": st["episodes"],
                 "env_steps": st["env_steps"], "wall_seconds": round(time.time() - self.t0, 2),
                 "stages": st["stage_log"], "seed": self.cfg.seed}
