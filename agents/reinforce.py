@@ -115,7 +115,9 @@ class Learner(nn.Module):
 
 
 def tanh_log_prob(u: torch.Tensor, mean: torch.Tensor, std: torch.Tensor) -> torch.Tensor:
-    normal = torch.distributions.Normal(mean, std)
+    # no argument validation: a non-finite mean must give a non-finite loss, which the
+    # orchestrator turns into its "NaN in the learner" stop, not a ValueError here
+    normal = torch.distributions.Normal(mean, std, validate_args=False)
     # log|d tanh(u)/du| = 2 (log 2 - u - softplus(-2u)), numerically stable
     correction = 2 * (np.log(2.0) - u - nn.functional.softplus(-2 * u))
     return (normal.log_prob(u) - correction).sum(-1)

@@ -142,3 +142,15 @@ def test_bad_config_fails_before_training_with_one_clear_message(override, needl
     assert res.returncode != 0
     assert needle in res.stderr, res.stderr[-1500:]
     assert not (tmp_path / "bad" / "metrics.csv").exists()
+
+
+def test_a_diverging_learner_stops_with_a_clear_message_and_a_failed_summary(tmp_path):
+    out = tmp_path / "nan"
+    res = run(["agent.policy_lr=1e12", "agent.value_lr=1e12", "agent.max_grad_norm=1e30", "curriculum=single",
+               "curriculum.stages.train.episodes=200", "sim.num_envs=4", "env.time_limit=0.5",
+               "eval.every=0", "checkpoint_every=8", "progress=false", f"hydra.run.dir={out}"])
+    assert res.returncode == 2
+    assert "NaN in the learner" in res.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed" and "NaN in the learner" in summary["reason"]
+    assert len(rows(out / "metrics.csv")) < 200
