@@ -16,6 +16,7 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 import hydra  # noqa: E402
 from hydra.core.config_store import ConfigStore  # noqa: E402
 from hydra.core.hydra_config import HydraConfig  # noqa: E402
+from hydra.types import RunMode  # noqa: E402
 from omegaconf import OmegaConf  # noqa: E402
 
 from curriculum.experiment import ExperimentConfig, validate  # noqa: E402
@@ -32,10 +33,9 @@ def fail(message: str) -> None:
     sys.exit(2)
 
 
-def train(cfg: ExperimentConfig, run_dir: Path, checkpoint=None, report=None) -> float:
-    """Run (or, from a loaded checkpoint, continue) one experiment in run_dir; return its objective."""
-    summary = Orchestrator(validate(cfg), run_dir, checkpoint=checkpoint, report=report).run()
-    return float(summary["objective"])
+def train(cfg: ExperimentConfig, run_dir: Path, checkpoint=None, report=None) -> dict:
+    """Run (or, from a loaded checkpoint, continue) one experiment in run_dir; return its summary."""
+    return Orchestrator(validate(cfg), run_dir, checkpoint=checkpoint, report=report).run()
 
 
 def resume_run(run_dir: str) -> float:
@@ -45,15 +45,32 @@ def resume_run(run_dir: str) -> float:
     if not saved.exists():
         raise RunDirError(f"resume={run_dir}: {saved} is missing, so the run's config is unknown")
     cfg = OmegaConf.merge(OmegaConf.structured(ExperimentConfig), OmegaConf.load(saved))
-    return train(OmegaConf.to_object(cfg), path, checkpoint=checkpoint)
+    # a sweep's trial was told its end by the sweeper, so a resumed run reports to nobody
+    return float(train(OmegaConf.to_object(cfg), path, checkpoint=checkpoint)["objective"])
+
+
+def sweep_job(cfg: ExperimentConfig, run_dir: Path) -> float:
+    """One run, linked to its Optuna trial when a sweeper set trial.number."""
+    if cfg.trial.number is None:
+        return float(train(cfg, run_dir)["objective"])
+    from optuna import TrialPruned
+    from sweeps.trial_link import TrialLink
+    summary = train(cfg, run_dir, report=TrialLink(cfg.trial, run_dir).report)
+    if summary["status"] == "pruned":
+        raise TrialPruned(summary["reason"])  # the sweeper marks the trial pruned
+    return float(summary["objective"])
 
 
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")
 def main(cfg) -> float:
+    hydra_cfg = HydraConfig.get()
     try:
         check_stage_keys(cfg.curriculum.stages)
-        return train(OmegaConf.to_object(cfg), Path(HydraConfig.get().runtime.output_dir))
+        return sweep_job(OmegaConf.to_object(cfg), Path(hydra_cfg.runtime.output_dir))
     except (ConfigError, RunDirError, TrainingError) as e:
+        if hydra_cfg.mode == RunMode.MULTIRUN:  # the job fails, its sweep decides what happens next
+            print(f"stepwise: error: job {hydra_cfg.job.num}: {e}", file=sys.stderr)
+            raise
         fail(str(e))
 
 

@@ -7,6 +7,7 @@ defaults:
   - agent: reinforce
   - sim: batch
   - _self_
+  - search: null          # a tuning preset for hydra/sweeper=optuna: -m search=shaping (conf/search/)
 
 seed: 0
 checkpoint_every: 1000    # training episodes between checkpoints (also at every stage end)

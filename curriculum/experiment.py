@@ -20,6 +20,14 @@ class EvalConfig:
 
 
 @dataclass
+class TrialConfig:
+    """Set by hydra/sweeper=optuna for each job (sweeps/trial_link.py); null outside sweeps."""
+    study: Optional[str] = None
+    storage: Optional[str] = None  # a journal file path or an RDB URL
+    number: Optional[int] = None
+
+
+@dataclass
 class ExperimentConfig:
     env: EnvConfig = field(default_factory=EnvConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
@@ -27,6 +35,7 @@ class ExperimentConfig:
     agent: AgentConfig = field(default_factory=AgentConfig)
     sim: SimConfig = field(default_factory=SimConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
+    trial: TrialConfig = field(default_factory=TrialConfig)
     seed: int = 0
     checkpoint_every: int = 1000  # training episodes between checkpoints (and at each stage end)
     objective: str = "auto"  # auto: eval if evaluation is on, else train

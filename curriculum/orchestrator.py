@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Callable, Optional
 
 import numpy as np
+import torch
 
 from agents.reinforce import Reinforce
 from curriculum.experiment import ExperimentConfig
@@ -79,6 +80,7 @@ class Orchestrator:
         self.columns = (["episode", "stage", "stage_name", "stage_episode", "env_steps", "length",
                          "success", "return", "extrinsic", "shaping"] + [f"r_{t}" for t in self.terms]
                         + ["touched_0", "touched_1", "goal", "own_goal", "ball_out", "timeout", "wall_seconds"])
+        torch.set_num_threads(cfg.sim.nthread)  # parallel jobs each get their share of the cores
         obs_dim = layout.obs_dim(cfg.env.max_defenders)
         self.agent = Reinforce(cfg.agent, obs_dim, cfg.sim.num_envs, seed=cfg.seed)
         self.state = dict(stage=0, episodes=0, env_steps=0, evals=0, wall=0.0, stage_log=[],
@@ -105,8 +107,8 @@ class Orchestrator:
         try:
             while self.state["stage"] < len(self.stages):
                 self._run_stage(self.state["stage"])
-        except Pruned:
-            status = "pruned"
+        except Pruned as e:
+            status, reason = "pruned", str(e)
         except TrainingError as e:
             status, reason = "failed", str(e)
         finally:
@@ -116,7 +118,7 @@ class Orchestrator:
         if reason:
             summary["reason"] = reason
         write_json(self.run_dir / "summary.json", summary)
-        if reason:
+        if status == "failed":
             raise TrainingError(reason)
         return summary
 

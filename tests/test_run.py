@@ -12,16 +12,11 @@ from pathlib import Path
 import pytest
 import torch
 
-ROOT = Path(__file__).resolve().parents[1]
+from tests.cli import ROOT, run
+
 TINY = ["env.time_limit=1.0", "sim.num_envs=4", "eval.every=8", "eval.episodes=2", "checkpoint_every=4",
         "curriculum.stages.no_defenders.episodes=10", "curriculum.stages.one_defender.episodes=9",
         "curriculum.stages.two_defenders.episodes=11", "progress=false"]
-
-
-def run(args, timeout=600, **kw):
-    env = {**os.environ, "MUJOCO_GL": "disable"}
-    return subprocess.run([sys.executable, "run.py", *args], cwd=ROOT, env=env, capture_output=True,
-                          text=True, timeout=timeout, **kw)
 
 
 def rows(path):

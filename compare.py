@@ -1,0 +1,63 @@
+"""stepwise's results table: python compare.py <sweep or runs dir> [...] [options]
+
+Finds every run directory under the given directories, groups runs by condition (the
+config keys that differ between them; seeds are averaged over), prints a Markdown table
+and writes results.md, results.csv and learning-curve PNGs to --out.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from results import CompareError, plots, table
+from results.load import check_same_task, find_runs, label_conditions
+
+NOTES = """\
+final success: the last evaluation's success rate on the final task (or, with evaluation off,
+training success over the final stage's window); 95% CI: percentile bootstrap of the mean over
+seeds; IQM: interquartile mean; episodes to {level:g}: total training episodes (curriculum included)
+at the first evaluation reaching {level:g}, median over seeds, runs that never reach it count as
+never; AUC: area under the evaluation success curve over total episodes, divided by its length.
+Rows are split by status: unfinished, pruned and failed runs are never mixed with finished ones.
+"""
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="compare.py", description=__doc__.splitlines()[0])
+    p.add_argument("dirs", nargs="+", help="run, multirun or sweep directories (searched recursively)")
+    p.add_argument("--level", type=float, default=0.5, help="success level for 'episodes to level' (0.5)")
+    p.add_argument("--out", help="where the table and plots go (default: <first dir>/comparison)")
+    p.add_argument("--bootstrap", type=int, default=10_000, help="bootstrap resamples (10000)")
+    p.add_argument("--smooth", type=int, default=100, help="episodes averaged in the reward curves (100)")
+    p.add_argument("--mixed-tasks", action="store_true", help="allow runs evaluated on different final tasks")
+    p.add_argument("--no-plots", action="store_true", help="the table only")
+    args = p.parse_args(argv)
+    try:
+        if not 0.0 <= args.level <= 1.0:
+            raise CompareError(f"--level={args.level}: must be in [0, 1]")
+        if args.bootstrap < 1 or args.smooth < 1:
+            raise CompareError("--bootstrap and --smooth must be >= 1")
+        runs = find_runs(args.dirs)
+        if not args.mixed_tasks:
+            check_same_task(runs)
+        keys = label_conditions(runs)
+        rows = table.build(runs, args.level, args.bootstrap)
+        out = Path(args.out) if args.out else Path(args.dirs[0]) / "comparison"
+        table.write(rows, args.level, out)
+        made = [] if args.no_plots else plots.write(runs, out, args.bootstrap, args.smooth)
+    except CompareError as e:
+        print(f"compare.py: error: {e}", file=sys.stderr)
+        return 2
+    print(f"{len(runs)} runs; conditions differ in: {', '.join(keys) or 'nothing (one condition)'}\n")
+    print(table.markdown(rows, args.level))
+    print(NOTES.format(level=args.level))
+    for r in runs:
+        if r.status != "finished":
+            print(f"{r.status}: {r.path}" + (f" ({r.reason})" if r.reason else ""))
+    print(f"wrote {out / 'results.md'}, {out / 'results.csv'}" + "".join(f", {m}" for m in made))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,193 @@
+"""A Hydra Sweeper that drives an Optuna 5 study with ask/tell.
+
+Each round asks up to n_jobs trials, launches them as one batch through the configured
+launcher (basic: one after another in this process; joblib: in parallel worker
+processes), and tells each trial's end from its job's return: the objective, TrialPruned
+(the job's own pruning, see sweeps/trial_link.py) or a failure with its reason.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import socket
+from pathlib import Path
+from typing import Any, List, Optional
+
+import optuna
+from hydra.core.plugins import Plugins
+from hydra.core.utils import JobStatus
+from hydra.plugins.sweeper import Sweeper
+from omegaconf import DictConfig, OmegaConf
+from optuna.trial import TrialState
+
+from envs.config import ConfigError
+from sweeps import space as search_space
+from sweeps.study import PRUNER_ATTR, is_url, make_pruner, make_sampler, open_storage
+
+log = logging.getLogger(__name__)
+METRICS = ("objective", "final_success_rate", "last_eval_success_rate", "episodes", "env_steps",
+           "wall_seconds")
+SWEEPER_ATTR = "sweeper"  # trial user attr host:pid, to find trials whose sweeper died
+
+
+def _quote(value: str) -> str:
+    if "'" in value:
+        raise ConfigError(f"hydra.sweeper: {value!r} contains a single quote, which cannot be passed to a job")
+    return f"'{value}'"
+
+
+class OptunaSweeper(Sweeper):
+    def __init__(self, study_name, storage, direction, metrics, n_trials, n_jobs, sampler, pruner, params):
+        self.study_name, self.storage = study_name, storage
+        self.directions = list(direction) if isinstance(direction, (list, tuple)) or OmegaConf.is_list(direction) \
+            else [direction]
+        self.metrics = list(metrics)
+        self.n_trials, self.n_jobs = n_trials, n_jobs
+        self.sampler = OmegaConf.to_container(sampler) if isinstance(sampler, DictConfig) else dict(sampler)
+        self.pruner = OmegaConf.to_container(pruner) if isinstance(pruner, DictConfig) else dict(pruner)
+        self.params = dict(params or {})
+        self.job_idx = 0
+
+    def setup(self, *, hydra_context, task_function, config) -> None:
+        self.hydra_context, self.config = hydra_context, config
+        self.launcher = Plugins.instance().instantiate_launcher(
+            hydra_context=hydra_context, task_function=task_function, config=config)
+
+    # --- checks before anything is written --------------------------------------------
+    def _check(self) -> None:
+        for d in self.directions:
+            if d not in ("maximize", "minimize"):
+                raise ConfigError(f"hydra.sweeper.direction={d!r}: allowed maximize, minimize (or a list of them)")
+        if len(self.directions) != len(self.metrics):
+            raise ConfigError(f"hydra.sweeper.metrics={self.metrics} needs one direction each; "
+                              f"direction={self.directions}")
+        for m in self.metrics:
+            if m not in METRICS:
+                raise ConfigError(f"hydra.sweeper.metrics: {m!r} is not a summary.json number; "
+                                  f"allowed {', '.join(METRICS)}")
+        if len(self.directions) > 1 and self.pruner["name"] != "none":
+            raise ConfigError("hydra.sweeper.pruner: Optuna prunes single-objective studies only; "
+                              "use pruner.name=none with several directions")
+        if self.n_trials < 1 or self.n_jobs < 1:
+            raise ConfigError(f"hydra.sweeper.n_trials={self.n_trials}, n_jobs={self.n_jobs}: both must be >= 1")
+
+    def sweep(self, arguments: List[str]) -> Any:
+        try:
+            return self._sweep(arguments)
+        except ConfigError as e:
+            raise SystemExit(f"stepwise: error: {e}") from None
+
+    def _sweep(self, arguments: List[str]) -> Any:
+        self._check()
+        space = search_space.parse([f"{k}={v}" for k, v in self.params.items()] + list(arguments),
+                                   self.hydra_context.config_loader)
+        if not space.distributions:
+            raise ConfigError("hydra/sweeper=optuna: nothing to search; give a search space such as "
+                              "'reward.terms.first_touch.weight=interval(0,2)' or use search=<preset>")
+        grid = space.grid() if self.sampler["name"] == "grid" else None
+        sampler = make_sampler(self.sampler["name"], self.sampler.get("options") or {}, self.sampler.get("seed"),
+                               grid=grid)
+        make_pruner(self.pruner)  # fails here, not in every job, on a bad pruner
+        sweep_dir = Path(self.config.hydra.sweep.dir)
+        sweep_dir.mkdir(parents=True, exist_ok=True)
+        OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
+        storage_spec = self.storage or str(sweep_dir / "optuna.journal")
+        if not is_url(storage_spec):
+            storage_spec = str(Path(storage_spec).resolve())
+        study = optuna.create_study(storage=open_storage(storage_spec), study_name=self.study_name,
+                                    sampler=sampler, directions=self.directions, load_if_exists=True)
+        if [d.name.lower() for d in study.directions] != self.directions:
+            raise ConfigError(f"study {self.study_name!r} in {storage_spec} has directions "
+                              f"{[d.name.lower() for d in study.directions]}, not {self.directions}")
+        study.set_user_attr(PRUNER_ATTR, self.pruner)
+        self._fail_orphans(study)
+        n_trials = self.n_trials if grid is None else min(self.n_trials, math.prod(len(v) for v in grid.values()))
+        log.info(f"Optuna study {self.study_name!r} in {storage_spec}: {len(study.trials)} trials so far, "
+                 f"{n_trials} in all; sampler {self.sampler['name']}, pruner {self.pruner['name']}")
+        returns = []
+        while True:
+            remaining = n_trials - len(study.get_trials(deepcopy=False))  # every state, other processes' too
+            if remaining <= 0:
+                break
+            trials = [study.ask(space.distributions) for _ in range(min(self.n_jobs, remaining))]
+            batch = []
+            for t in trials:
+                t.set_user_attr(SWEEPER_ATTR, f"{socket.gethostname()}:{os.getpid()}")
+                batch.append(space.overrides(t.params) + [
+                    f"trial.study={_quote(self.study_name)}", f"trial.storage={_quote(storage_spec)}",
+                    f"trial.number={t.number}", f"hydra.sweep.subdir=trial_{t.number}"])
+            try:
+                self.validate_batch_is_legal(batch)
+            except Exception as e:  # a search space the config does not accept fails every trial alike
+                for t in trials:
+                    t.set_user_attr("fail_reason", str(e))
+                    study.tell(t, state=TrialState.FAIL)
+                raise
+            results = self.launcher.launch(batch, initial_job_idx=self.job_idx)
+            self.job_idx += len(batch)
+            for t, r in zip(trials, results):
+                self._tell(study, t, r)
+            returns.append(results)
+        self._log_best(study, sweep_dir)
+        return returns
+
+    # --- ends of trials --------------------------------------------------------------
+    def _values(self, r) -> List[float]:
+        if self.metrics == ["objective"]:
+            return [float(r.return_value)]
+        summary = json.loads((Path(r.hydra_cfg.hydra.runtime.output_dir) / "summary.json").read_text())
+        return [float("nan") if summary.get(m) is None else float(summary[m]) for m in self.metrics]
+
+    def _tell(self, study, trial, r) -> None:
+        if r.status == JobStatus.COMPLETED:
+            values = self._values(r)
+            if all(math.isfinite(v) for v in values):
+                study.tell(trial, values)
+                return
+            reason = f"non-finite metrics {dict(zip(self.metrics, values))}"
+        elif isinstance(r._return_value, optuna.TrialPruned):
+            study.tell(trial, state=TrialState.PRUNED)
+            log.info(f"trial {trial.number} pruned: {r._return_value}")
+            return
+        else:
+            reason = f"{type(r._return_value).__name__}: {r._return_value}"
+        trial.set_user_attr("fail_reason", reason[:2000])
+        study.tell(trial, state=TrialState.FAIL)
+        log.warning(f"trial {trial.number} failed ({reason}); the sweep goes on")
+
+    def _fail_orphans(self, study) -> None:
+        """Running trials left by a dead sweeper process on this host are failed, so a resumed
+        sweep reruns their budget instead of counting them forever."""
+        host = socket.gethostname()
+        for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+            owner = str(t.user_attrs.get(SWEEPER_ATTR, ""))
+            name, _, pid = owner.partition(":")
+            if name != host or not pid.isdigit() or _alive(int(pid)):
+                continue
+            study._storage.set_trial_user_attr(t._trial_id, "fail_reason", f"its sweeper (pid {pid}) is gone")
+            study._storage.set_trial_state_values(t._trial_id, TrialState.FAIL)
+            log.info(f"trial {t.number}: its sweeper process {pid} is gone; marked failed")
+
+    def _log_best(self, study, sweep_dir: Path) -> None:
+        done = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+        if not done:
+            log.warning("no trial completed")
+            return
+        best = study.best_trials if len(self.directions) > 1 else [study.best_trial]
+        out = [{"number": t.number, "values": t.values, "params": t.params,
+                "run_dir": t.user_attrs.get("run_dir")} for t in best]
+        (sweep_dir / "optuna_best.json").write_text(json.dumps(out, indent=2) + "\n")
+        for b in out:
+            log.info(f"best trial {b['number']}: values {b['values']} params {b['params']} ({b['run_dir']})")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True

@@ -1,0 +1,146 @@
+"""Run directories on disk -> Run records, and the conditions (config keys that differ) they form."""
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Dict, List, Optional
+
+from omegaconf import OmegaConf
+
+from results import CompareError
+
+# keys that are not part of a condition: seeds are what a condition is averaged over
+NOT_CONDITION = ("seed", "trial.", "resume", "progress", "checkpoint_every", "sim.nthread")
+NAMED_GROUPS = ("env", "reward", "curriculum", "agent")  # a group's `name` stands for its preset
+MISSING = "<unset>"
+
+
+@dataclass
+class Run:
+    path: Path
+    config: dict  # the saved config, nested
+    flat: Dict[str, str]  # dotted key -> value as text
+    status: str  # finished | pruned | failed | unfinished
+    summary: Optional[dict]
+    evals: List[dict]
+    stages: List[dict]
+    condition: str = ""
+    reason: Optional[str] = None
+    _metrics: Optional[List[dict]] = field(default=None, repr=False)
+
+    def metrics(self) -> List[dict]:
+        if self._metrics is None:
+            self._metrics = read_csv(self.path / "metrics.csv")
+        return self._metrics
+
+
+def read_csv(path: Path) -> List[dict]:
+    if not path.exists():
+        return []
+    with open(path, newline="") as f:
+        return [{k: _number(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+def _number(text: str):
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return text
+
+
+def flatten(tree, prefix: str = "") -> Dict[str, str]:
+    out = {}
+    if isinstance(tree, dict) and tree:
+        for k, v in tree.items():
+            out.update(flatten(v, f"{prefix}{k}."))
+    else:
+        out[prefix[:-1]] = json.dumps(tree) if isinstance(tree, (list, dict)) else str(tree)
+    return out
+
+
+def load_run(path: Path) -> Run:
+    try:
+        config = OmegaConf.to_container(OmegaConf.load(path / ".hydra" / "config.yaml"), resolve=False)
+    except Exception as e:  # a truncated or hand-edited file
+        raise CompareError(f"{path}/.hydra/config.yaml cannot be read: {e}") from None
+    summary = None
+    if (path / "summary.json").exists():
+        try:
+            summary = json.loads((path / "summary.json").read_text())
+        except json.JSONDecodeError as e:
+            raise CompareError(f"{path}/summary.json is corrupt: {e}") from None
+    stages = json.loads((path / "stages.json").read_text()) if (path / "stages.json").exists() else []
+    flat = {k: v for k, v in flatten(config).items() if not k.startswith(NOT_CONDITION)}
+    return Run(path=path, config=config, flat=flat, status=summary["status"] if summary else "unfinished",
+               summary=summary, evals=read_csv(path / "eval.csv"), stages=stages,
+               reason=summary.get("reason") if summary else None)
+
+
+def find_runs(paths: List[str]) -> List[Run]:
+    runs = []
+    for p in map(Path, paths):
+        if not p.is_dir():
+            raise CompareError(f"{p}: no such directory; give run or sweep directories (e.g. runs/multirun/<date>/<time>)")
+        found = sorted(c.parent.parent for c in p.rglob(".hydra/config.yaml"))
+        if not found:
+            raise CompareError(f"{p}: no runs in it (a run directory holds .hydra/config.yaml)")
+        runs += [load_run(d) for d in found]
+    return runs
+
+
+def final_task(run: Run) -> dict:
+    """What evaluation measures: the env with the last stage's overrides, and the eval settings."""
+    env = dict(run.config.get("env", {}))
+    stages = list((run.config.get("curriculum", {}).get("stages") or {}).values())
+    if stages:
+        env.update(stages[-1].get("env") or {})
+    env.pop("name", None)
+    ev = run.config.get("eval", {})
+    return {"env": env, "eval.episodes": ev.get("episodes"), "eval.greedy": ev.get("greedy")}
+
+
+def check_same_task(runs: List[Run]) -> None:
+    tasks = {}
+    for r in runs:
+        tasks.setdefault(json.dumps(final_task(r), sort_keys=True, default=str), []).append(r)
+    if len(tasks) > 1:
+        groups = list(tasks.values())
+        a, b = final_task(groups[0][0]), final_task(groups[1][0])
+        diff = sorted(k for k in set(flatten(a)) | set(flatten(b)) if flatten(a).get(k) != flatten(b).get(k))
+        raise CompareError(f"the runs are evaluated on different final tasks ({', '.join(diff)} differ, e.g. "
+                           f"{groups[0][0].path} and {groups[1][0].path}), so their success rates are not "
+                           "comparable; compare them separately or pass --mixed-tasks")
+
+
+def _short(text: str) -> str:
+    """Sampled floats such as 0.6888544124971352 are shown with 4 significant digits."""
+    try:
+        value = float(text)
+    except ValueError:
+        return text
+    return text if "." not in text or len(text) <= 6 else f"{value:.4g}"
+
+
+def label_conditions(runs: List[Run]) -> List[str]:
+    """Set run.condition from the keys whose values differ between runs; return those keys.
+    A named group that differs (curriculum=none vs three_stage) is shown by its name only,
+    plus those of its keys that also differ between runs of the same preset."""
+    keys = sorted(set().union(*(r.flat for r in runs)))
+    differing = [k for k in keys if len({r.flat.get(k, MISSING) for r in runs}) > 1]
+    named = [g for g in NAMED_GROUPS if f"{g}.name" in differing]
+    shown = []
+    for k in differing:
+        group = k.split(".")[0]
+        if group in named and k != f"{group}.name":
+            by_preset = {}
+            for r in runs:
+                by_preset.setdefault(r.flat.get(f"{group}.name"), set()).add(r.flat.get(k, MISSING))
+            if all(len(v) == 1 for v in by_preset.values()):
+                continue
+        shown.append(k)
+    for r in runs:
+        parts = [f"{k.removesuffix('.name')}={_short(r.flat.get(k, MISSING))}" for k in shown]
+        r.condition = " ".join(parts) if parts else "all runs"
+    return shown

@@ -1,0 +1,47 @@
+"""Statistics over seeds: bootstrap confidence interval, interquartile mean, curve summaries."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def bootstrap_ci(x, n_boot: int = 10_000, level: float = 0.95, seed: int = 0) -> tuple[float, float]:
+    """Percentile bootstrap interval of the mean (resampling seeds with replacement)."""
+    x = np.asarray(x, float)
+    if len(x) == 0:
+        return float("nan"), float("nan")
+    if len(x) == 1:
+        return float(x[0]), float(x[0])
+    rng = np.random.default_rng(seed)
+    means = x[rng.integers(0, len(x), size=(n_boot, len(x)))].mean(axis=1)
+    alpha = (1.0 - level) / 2
+    lo, hi = np.quantile(means, [alpha, 1 - alpha])
+    return float(lo), float(hi)
+
+
+def iqm(x) -> float:
+    """Interquartile mean: the mean of what is left after cutting floor(n/4) values from each end
+    (scipy.stats.trim_mean(x, 0.25), as rliable reports it)."""
+    x = np.sort(np.asarray(x, float))
+    if len(x) == 0:
+        return float("nan")
+    k = int(0.25 * len(x))
+    return float(x[k:len(x) - k].mean())
+
+
+def episodes_to_level(episodes, rates, level: float) -> float:
+    """Training episodes at the first evaluation whose success rate reached `level`; inf if none did."""
+    for e, r in zip(episodes, rates):
+        if r >= level:
+            return float(e)
+    return float("inf")
+
+
+def normalised_auc(episodes, rates) -> float:
+    """Area under the success curve divided by the episodes it spans: the mean success over training."""
+    episodes, rates = np.asarray(episodes, float), np.asarray(rates, float)
+    if len(episodes) == 0:
+        return float("nan")
+    if len(episodes) == 1 or episodes[-1] == episodes[0]:
+        return float(rates[-1])
+    area = float(np.sum((rates[1:] + rates[:-1]) / 2 * np.diff(episodes)))
+    return area / float(episodes[-1] - episodes[0])

@@ -1,0 +1,57 @@
+"""Storage, sampler and pruner from config, shared by the sweeper and by each trial's job.
+
+A storage is a URL (any SQLAlchemy RDB: sqlite:///..., postgresql://...) or a file path,
+which means Optuna's JournalFileBackend: no server, safe for several processes on one
+machine (file locks), the default under the sweep directory.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Dict, Optional
+
+import optuna
+from optuna.storages import JournalStorage, RDBStorage
+from optuna.storages.journal import JournalFileBackend
+
+from envs.config import ConfigError
+
+SAMPLERS = {"tpe": optuna.samplers.TPESampler, "random": optuna.samplers.RandomSampler,
+            "cmaes": optuna.samplers.CmaEsSampler, "grid": optuna.samplers.GridSampler,
+            "nsga2": optuna.samplers.NSGAIISampler}
+PRUNERS = {"none": optuna.pruners.NopPruner, "median": optuna.pruners.MedianPruner,
+           "successive_halving": optuna.pruners.SuccessiveHalvingPruner,
+           "percentile": optuna.pruners.PercentilePruner, "hyperband": optuna.pruners.HyperbandPruner,
+           "threshold": optuna.pruners.ThresholdPruner}
+PRUNER_ATTR = "stepwise_pruner"  # study user attr: the pruner spec, so every job builds the same one
+
+
+def is_url(storage: str) -> bool:
+    return "://" in storage
+
+
+def open_storage(storage: str) -> optuna.storages.BaseStorage:
+    if is_url(storage):
+        return RDBStorage(storage)
+    path = Path(storage)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return JournalStorage(JournalFileBackend(str(path)))
+
+
+def _build(table: Dict[str, Any], kind: str, name: str, options: Dict[str, Any], **extra):
+    if name not in table:
+        raise ConfigError(f"hydra.sweeper.{kind}.name={name!r}: allowed {', '.join(table)}")
+    try:
+        return table[name](**extra, **options)
+    except TypeError as e:  # an option the Optuna class does not take
+        raise ConfigError(f"hydra.sweeper.{kind}.options for {name}: {e}") from None
+
+
+def make_sampler(name: str, options: Dict[str, Any], seed: Optional[int], grid=None):
+    if name == "grid":
+        return _build(SAMPLERS, "sampler", name, options, search_space=grid, seed=seed)
+    return _build(SAMPLERS, "sampler", name, options, seed=seed)
+
+
+def make_pruner(spec: Optional[Dict[str, Any]]):
+    spec = spec or {"name": "none", "options": {}}
+    return _build(PRUNERS, "pruner", spec["name"], dict(spec.get("options") or {}))

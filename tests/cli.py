@@ -1,0 +1,16 @@
+"""Running stepwise's command-line programs the way a user does, in a subprocess."""
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+# one short stage on the 2v2 task: a few seconds per run
+TINY_SINGLE = ["curriculum=single", "curriculum.stages.train.episodes=8", "env.time_limit=1.0", "sim.num_envs=4",
+               "eval.every=4", "eval.episodes=2", "progress=false"]
+
+
+def run(args, script="run.py", timeout=600, **kw):
+    env = {**os.environ, "MUJOCO_GL": "disable"}
+    return subprocess.run([sys.executable, script, *args], cwd=ROOT, env=env, capture_output=True,
+                          text=True, timeout=timeout, **kw)

@@ -1,0 +1,117 @@
+"""Multirun job directories (basic and joblib launchers), and compare.py's table, statistics and errors."""
+import csv
+import shutil
+
+import numpy as np
+import pytest
+
+from results.stats import bootstrap_ci, episodes_to_level, iqm, normalised_auc
+from tests.cli import TINY_SINGLE, run
+
+RUN_FILES = (".hydra/config.yaml", "metrics.csv", "eval.csv", "stages.json", "summary.json", "checkpoints/last.pt")
+
+
+def test_iqm_matches_trimmed_means_worked_by_hand():
+    assert iqm(np.arange(1, 9)) == pytest.approx(4.5)  # 3, 4, 5, 6
+    assert iqm([0, 0, 1, 1, 1, 1, 100, 100]) == pytest.approx(1.0)
+    assert iqm([1, 2, 3, 4, 100]) == pytest.approx(3.0)  # floor(5/4) = 1 cut from each end
+    assert iqm([7.0]) == 7.0
+
+
+def test_bootstrap_ci_of_a_mean_agrees_with_the_normal_approximation():
+    x = np.array([0.0] * 200 + [1.0] * 200)
+    lo, hi = bootstrap_ci(x, n_boot=20_000)
+    half = 1.96 * 0.5 / np.sqrt(400)  # 0.049
+    assert lo == pytest.approx(0.5 - half, abs=0.006) and hi == pytest.approx(0.5 + half, abs=0.006)
+    assert bootstrap_ci([0.3, 0.3, 0.3]) == (pytest.approx(0.3), pytest.approx(0.3))
+    assert bootstrap_ci([0.0, 1.0], n_boot=5000) == (0.0, 1.0)
+
+
+def test_curve_summaries():
+    assert episodes_to_level([100, 200, 300], [0.1, 0.6, 0.4], 0.5) == 200
+    assert episodes_to_level([100, 200], [0.1, 0.2], 0.5) == float("inf")
+    assert normalised_auc([0, 100, 200], [0.0, 0.5, 1.0]) == pytest.approx(0.5)
+    assert normalised_auc([100, 200], [0.2, 0.4]) == pytest.approx(0.3)
+
+
+@pytest.fixture(scope="module")
+def multirun(tmp_path_factory):
+    out = tmp_path_factory.mktemp("multirun")
+    res = run(["-m", "reward=sparse,shaped", "seed=0,1", *TINY_SINGLE, f"hydra.sweep.dir={out}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    return out
+
+
+def test_a_basic_multirun_writes_one_full_run_directory_per_job(multirun):
+    assert sorted(p.name for p in multirun.iterdir() if p.is_dir()) == ["0", "1", "2", "3"]
+    for job in "0123":
+        for name in RUN_FILES:
+            assert (multirun / job / name).exists(), (job, name)
+    overrides = [(multirun / j / ".hydra" / "overrides.yaml").read_text() for j in "0123"]
+    assert "reward=sparse" in overrides[0] and "seed=1" in overrides[1] and "reward=shaped" in overrides[3]
+
+
+def test_the_joblib_launcher_runs_jobs_in_parallel_processes(tmp_path):
+    res = run(["-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "sim.nthread=1", "seed=0,1",
+               *TINY_SINGLE, f"hydra.sweep.dir={tmp_path}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "Joblib.Parallel(n_jobs=2" in res.stderr + res.stdout
+    for job in "01":
+        assert '"status": "finished"' in (tmp_path / job / "summary.json").read_text()
+
+
+def read_table(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def test_compare_groups_runs_by_the_keys_that_differ(multirun, tmp_path):
+    res = run([str(multirun), "--out", str(tmp_path / "cmp"), "--bootstrap", "500"], script="compare.py")
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "conditions differ in: reward.name" in res.stdout
+    rows = read_table(tmp_path / "cmp" / "results.csv")
+    assert [(r["condition"], r["status"], r["seeds"]) for r in rows] == [
+        ("reward=shaped", "finished", "2"), ("reward=sparse", "finished", "2")]
+    for r in rows:
+        assert 0.0 <= float(r["final_success_ci_low"]) <= float(r["final_success_mean"]) <= float(
+            r["final_success_ci_high"]) <= 1.0
+        assert float(r["episodes_mean"]) == 8
+    assert "| reward=shaped | finished | 2 |" in (tmp_path / "cmp" / "results.md").read_text()
+    for png in ("success_vs_episodes.png", "success_vs_final_stage_episodes.png", "rewards.png"):
+        assert (tmp_path / "cmp" / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png
+
+
+def test_unfinished_and_failed_runs_get_their_own_rows(multirun, tmp_path):
+    runs = tmp_path / "runs"
+    shutil.copytree(multirun, runs, ignore=shutil.ignore_patterns("comparison"))
+    (runs / "0" / "summary.json").unlink()  # as if killed
+    summary = runs / "3" / "summary.json"
+    summary.write_text(summary.read_text().replace('"finished"', '"failed"'))
+    res = run([str(runs), "--no-plots"], script="compare.py")
+    assert res.returncode == 0, res.stderr[-2000:]
+    rows = read_table(runs / "comparison" / "results.csv")
+    assert [(r["condition"], r["status"], r["seeds"]) for r in rows] == [
+        ("reward=shaped", "finished", "1"), ("reward=shaped", "failed", "1"),
+        ("reward=sparse", "finished", "1"), ("reward=sparse", "unfinished", "1")]
+    assert f"unfinished: {runs / '0'}" in res.stdout
+
+
+def test_compare_refuses_what_it_cannot_compare(multirun, tmp_path):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    res = run([str(empty)], script="compare.py")
+    assert res.returncode == 2 and "no runs in it" in res.stderr
+    res = run([str(tmp_path / "missing")], script="compare.py")
+    assert res.returncode == 2 and "no such directory" in res.stderr
+    mixed = tmp_path / "mixed"
+    shutil.copytree(multirun, mixed, ignore=shutil.ignore_patterns("comparison"))
+    config = mixed / "2" / ".hydra" / "config.yaml"
+    config.write_text(config.read_text().replace("ball_out: throw_in", "ball_out: end"))
+    before = sorted(p for p in mixed.rglob("*"))
+    res = run([str(mixed)], script="compare.py")
+    assert res.returncode == 2 and "different final tasks (env.ball_out differ" in res.stderr, res.stderr
+    assert sorted(p for p in mixed.rglob("*")) == before  # nothing written
+    res = run([str(mixed), "--mixed-tasks", "--no-plots"], script="compare.py")
+    assert res.returncode == 0 and "env.ball_out" in res.stdout
+    res = run([str(multirun), "--level", "2"], script="compare.py")
+    assert res.returncode == 2 and "--level=2.0: must be in [0, 1]" in res.stderr

@@ -1,0 +1,134 @@
+"""The Optuna sweeper on the real run.py: trials, storage, resume, pruning, failures, two processes."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import optuna
+import pytest
+from optuna.distributions import CategoricalDistribution, FloatDistribution, IntDistribution
+from optuna.trial import TrialState
+
+from envs.config import ConfigError
+from sweeps import space
+from sweeps.study import open_storage
+from tests.cli import ROOT, TINY_SINGLE, run
+
+SWEEP = ["-m", "hydra/sweeper=optuna", "hydra.sweeper.sampler.name=random", "hydra.sweeper.sampler.seed=1",
+         "reward.terms.first_touch.weight=interval(0,2)"] + TINY_SINGLE
+
+
+def trials(storage, study="stepwise"):
+    return optuna.load_study(study_name=study, storage=open_storage(str(storage))).get_trials()
+
+
+def test_search_spaces_follow_hydra_grammar():
+    s = space.parse(["a=interval(0,2)", "b=range(1000,5001,1000)", "c=choice(x,y)", "d=tag(log,interval(1e-3,1))",
+                     "+e.f=1,2", "g=3", "i=tag(log,range(1,100))"])
+    assert s.distributions == {"a": FloatDistribution(0.0, 2.0), "b": IntDistribution(1000, 5000, step=1000),
+                               "c": CategoricalDistribution(["x", "y"]), "d": FloatDistribution(1e-3, 1.0, log=True),
+                               "e.f": CategoricalDistribution([1, 2]), "i": IntDistribution(1, 99, log=True)}
+    assert s.fixed == ["g=3"]
+    assert s.overrides({"a": 0.5, "e.f": 2}) == ["g=3", "a=0.5", "+e.f=2"]
+    assert space.parse(["b=range(1,4)", "c=x,y"]).grid() == {"b": [1, 2, 3], "c": ["x", "y"]}
+    with pytest.raises(ConfigError, match="no grid"):
+        space.parse(["a=interval(0,1)"]).grid()
+    with pytest.raises(ConfigError, match="low end"):
+        space.parse(["a=interval(2,1)"])
+    with pytest.raises(ConfigError, match="above 0"):
+        space.parse(["a=tag(log,interval(0,1))"])
+
+
+def test_a_tiny_study_completes_its_trials_and_a_second_sweep_continues_it(tmp_path):
+    res = run(SWEEP + ["hydra.sweeper.n_trials=2", f"hydra.sweep.dir={tmp_path}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    done = trials(tmp_path / "optuna.journal")
+    assert [(t.number, t.state) for t in done] == [(0, TrialState.COMPLETE), (1, TrialState.COMPLETE)]
+    for t in done:
+        run_dir = tmp_path / f"trial_{t.number}"
+        assert t.user_attrs["run_dir"] == str(run_dir)
+        assert json.loads((run_dir / "trial.json").read_text())["number"] == t.number
+        summary = json.loads((run_dir / "summary.json").read_text())
+        assert summary["status"] == "finished" and t.value == pytest.approx(summary["objective"])
+        config = (run_dir / ".hydra" / "config.yaml").read_text()
+        assert f"first_touch:\n      weight: {t.params['reward.terms.first_touch.weight']}" in config
+    best = json.loads((tmp_path / "optuna_best.json").read_text())
+    assert best[0]["number"] in (0, 1)
+    # same sweep dir, so same storage: the study goes on from trial 2 to n_trials=3
+    res = run(SWEEP + ["hydra.sweeper.n_trials=3", f"hydra.sweep.dir={tmp_path}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert [t.number for t in trials(tmp_path / "optuna.journal")] == [0, 1, 2]
+    assert (tmp_path / "trial_2" / "summary.json").exists()
+    # Optuna's own command line reads what the sweeper wrote
+    optuna_cli = str(Path(sys.executable).parent / "optuna")
+    cli = subprocess.run([optuna_cli, "best-trial", "--study-name", "stepwise", "--storage",
+                          str(tmp_path / "optuna.journal"), "-f", "json"], capture_output=True, text=True, cwd=ROOT)
+    assert cli.returncode == 0, cli.stderr[-1000:]
+    assert json.loads(cli.stdout)["state"] == "COMPLETE"
+
+
+def test_a_pruner_that_always_prunes_stops_every_trial_at_its_first_evaluation(tmp_path):
+    res = run(SWEEP + ["hydra.sweeper.n_trials=2", "hydra.sweeper.pruner.name=threshold",
+                       "+hydra.sweeper.pruner.options.lower=1.1", f"hydra.sweep.dir={tmp_path}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    done = trials(tmp_path / "optuna.journal")
+    assert [t.state for t in done] == [TrialState.PRUNED] * 2
+    for t in done:
+        assert list(t.intermediate_values) == [4]  # step = total training episodes at the first evaluation
+        summary = json.loads((tmp_path / f"trial_{t.number}" / "summary.json").read_text())
+        assert summary["status"] == "pruned" and summary["episodes"] < 8 and "pruned" in summary["reason"]
+
+
+def test_a_diverging_trial_is_failed_with_its_reason_and_the_sweep_goes_on(tmp_path):
+    res = run(SWEEP + ["hydra.sweeper.n_trials=2", "agent.policy_lr=1e12", "agent.value_lr=1e12",
+                       "agent.max_grad_norm=1e30", "curriculum.stages.train.episodes=200", "eval.every=0",
+                       "env.time_limit=0.5", f"hydra.sweep.dir={tmp_path}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    done = trials(tmp_path / "optuna.journal")
+    assert [t.state for t in done] == [TrialState.FAIL] * 2
+    assert all("NaN in the learner" in t.user_attrs["fail_reason"] for t in done)
+    assert json.loads((tmp_path / "trial_1" / "summary.json").read_text())["status"] == "failed"
+
+
+def test_two_sweepers_on_one_journal_share_the_study_without_duplicates(tmp_path):
+    storage = tmp_path / "shared.journal"
+    procs = [subprocess.Popen([sys.executable, "run.py", *SWEEP, "hydra.sweeper.n_trials=4",
+                               f"hydra.sweeper.storage={storage}", f"hydra.sweep.dir={tmp_path / name}"],
+                              cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for name in ("a", "b")]
+    for p in procs:
+        _, err = p.communicate(timeout=600)
+        assert p.returncode == 0, err[-2000:]
+    done = trials(storage)
+    numbers = [t.number for t in done]
+    assert len(numbers) == len(set(numbers)) and 4 <= len(numbers) <= 5  # two may ask at the same moment
+    assert all(t.state == TrialState.COMPLETE for t in done)
+    run_dirs = [t.user_attrs["run_dir"] for t in done]
+    assert len(set(run_dirs)) == len(run_dirs)
+    assert len({t.user_attrs["sweeper"] for t in done}) == 2  # both processes ran trials
+
+
+def test_multi_objective_study_in_an_rdb_storage_records_both_metrics(tmp_path):
+    url = f"sqlite:///{tmp_path / 'study.db'}"
+    res = run(SWEEP + ["hydra.sweeper.n_trials=1", "hydra.sweeper.direction=[maximize,minimize]",
+                       "hydra.sweeper.metrics=[objective,env_steps]", f"hydra.sweeper.storage='{url}'",
+                       f"hydra.sweep.dir={tmp_path}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    (t,) = trials(url)
+    summary = json.loads((tmp_path / "trial_0" / "summary.json").read_text())
+    assert t.values == [summary["objective"], summary["env_steps"]]
+
+
+@pytest.mark.parametrize("override,needle", [
+    ("hydra.sweeper.sampler.name=bogus", "hydra.sweeper.sampler.name='bogus': allowed tpe, random"),
+    ("hydra.sweeper.pruner.name=bogus", "hydra.sweeper.pruner.name='bogus': allowed none, median"),
+    ("+hydra.sweeper.pruner.options.bogus=1", "hydra.sweeper.pruner.options for none"),
+    ("hydra.sweeper.metrics=[objective,env_steps]", "needs one direction each"),
+    ("hydra.sweeper.direction=up", "allowed maximize, minimize"),
+    ("hydra.sweeper.colour=red", "colour"),
+])
+def test_bad_sweeper_options_fail_before_any_trial(override, needle, tmp_path):
+    res = run(SWEEP + [override, f"hydra.sweep.dir={tmp_path}"], timeout=120)
+    assert res.returncode != 0
+    assert needle in res.stderr, res.stderr[-1500:]
+    assert not list(tmp_path.glob("trial_*"))
