@@ -70,7 +70,7 @@ def main(cfg) -> float:
     except (ConfigError, RunDirError, TrainingError) as e:
         if hydra_cfg.mode == RunMode.MULTIRUN:  # the job fails, its sweep decides what happens next
             print(f"stepwise: error: job {hydra_cfg.job.num}: {e}", file=sys.stderr)
-            raise
+            raise type(e)(str(e)) from None  # Hydra shows this short trace, not the whole stack
         fail(str(e))
 
 

@@ -72,9 +72,13 @@ def load_run(path: Path) -> Run:
         except json.JSONDecodeError as e:
             raise CompareError(f"{path}/summary.json is corrupt: {e}") from None
     stages = json.loads((path / "stages.json").read_text()) if (path / "stages.json").exists() else []
+    evals = read_csv(path / "eval.csv")
+    for i, row in enumerate(evals, start=2):
+        if not all(isinstance(row.get(k), float) for k in ("episode", "final_stage_episode", "success_rate")):
+            raise CompareError(f"{path}/eval.csv line {i} is not a complete evaluation row: {row}")
     flat = {k: v for k, v in flatten(config).items() if not k.startswith(NOT_CONDITION)}
     return Run(path=path, config=config, flat=flat, status=summary["status"] if summary else "unfinished",
-               summary=summary, evals=read_csv(path / "eval.csv"), stages=stages,
+               summary=summary, evals=evals, stages=stages,
                reason=summary.get("reason") if summary else None)
 
 

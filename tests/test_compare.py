@@ -60,6 +60,14 @@ def test_the_joblib_launcher_runs_jobs_in_parallel_processes(tmp_path):
         assert '"status": "finished"' in (tmp_path / job / "summary.json").read_text()
 
 
+def test_a_failing_job_in_a_multirun_is_named_and_the_others_still_run(tmp_path):
+    res = run(["-m", "reward.terms.first_touch.weight=abc,1", *TINY_SINGLE, f"hydra.sweep.dir={tmp_path}"])
+    assert res.returncode != 0
+    assert "stepwise: error: job 0: reward.terms.first_touch.weight='abc': must be a finite number" in res.stderr
+    assert not (tmp_path / "0" / "metrics.csv").exists()
+    assert '"status": "finished"' in (tmp_path / "1" / "summary.json").read_text()
+
+
 def read_table(path):
     with open(path) as f:
         return list(csv.DictReader(f))

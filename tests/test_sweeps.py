@@ -132,3 +132,18 @@ def test_bad_sweeper_options_fail_before_any_trial(override, needle, tmp_path):
     assert res.returncode != 0
     assert needle in res.stderr, res.stderr[-1500:]
     assert not list(tmp_path.glob("trial_*"))
+
+
+def test_a_resumed_sweep_fails_the_trial_its_dead_sweeper_left_running(tmp_path):
+    import socket
+    storage = tmp_path / "optuna.journal"
+    study = optuna.create_study(study_name="stepwise", storage=open_storage(str(storage)), direction="maximize")
+    orphan = study.ask()
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    orphan.set_user_attr("sweeper", f"{socket.gethostname()}:{dead.pid}")
+    res = run(SWEEP + ["hydra.sweeper.n_trials=2", f"hydra.sweep.dir={tmp_path}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    first, second = trials(storage)
+    assert first.state == TrialState.FAIL and f"pid {dead.pid}" in first.user_attrs["fail_reason"]
+    assert second.state == TrialState.COMPLETE and (tmp_path / "trial_1" / "summary.json").exists()

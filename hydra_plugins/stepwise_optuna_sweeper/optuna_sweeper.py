@@ -96,13 +96,14 @@ class OptunaSweeper(Sweeper):
         storage_spec = self.storage or str(sweep_dir / "optuna.journal")
         if not is_url(storage_spec):
             storage_spec = str(Path(storage_spec).resolve())
-        study = optuna.create_study(storage=open_storage(storage_spec), study_name=self.study_name,
+        storage = open_storage(storage_spec)
+        study = optuna.create_study(storage=storage, study_name=self.study_name,
                                     sampler=sampler, directions=self.directions, load_if_exists=True)
         if [d.name.lower() for d in study.directions] != self.directions:
             raise ConfigError(f"study {self.study_name!r} in {storage_spec} has directions "
                               f"{[d.name.lower() for d in study.directions]}, not {self.directions}")
         study.set_user_attr(PRUNER_ATTR, self.pruner)
-        self._fail_orphans(study)
+        self._fail_orphans(study, storage)
         n_trials = self.n_trials if grid is None else min(self.n_trials, math.prod(len(v) for v in grid.values()))
         log.info(f"Optuna study {self.study_name!r} in {storage_spec}: {len(study.trials)} trials so far, "
                  f"{n_trials} in all; sampler {self.sampler['name']}, pruner {self.pruner['name']}")
@@ -157,7 +158,7 @@ class OptunaSweeper(Sweeper):
         study.tell(trial, state=TrialState.FAIL)
         log.warning(f"trial {trial.number} failed ({reason}); the sweep goes on")
 
-    def _fail_orphans(self, study) -> None:
+    def _fail_orphans(self, study, storage) -> None:
         """Running trials left by a dead sweeper process on this host are failed, so a resumed
         sweep reruns their budget instead of counting them forever."""
         host = socket.gethostname()
@@ -166,8 +167,10 @@ class OptunaSweeper(Sweeper):
             name, _, pid = owner.partition(":")
             if name != host or not pid.isdigit() or _alive(int(pid)):
                 continue
-            study._storage.set_trial_user_attr(t._trial_id, "fail_reason", f"its sweeper (pid {pid}) is gone")
-            study._storage.set_trial_state_values(t._trial_id, TrialState.FAIL)
+            trial_id = storage.get_trial_id_from_study_id_trial_number(
+                storage.get_study_id_from_name(study.study_name), t.number)
+            storage.set_trial_user_attr(trial_id, "fail_reason", f"its sweeper (pid {pid}) is gone")
+            study.tell(t.number, state=TrialState.FAIL)
             log.info(f"trial {t.number}: its sweeper process {pid} is gone; marked failed")
 
     def _log_best(self, study, sweep_dir: Path) -> None:
