@@ -38,6 +38,16 @@ def _mean_band(curves, n_boot: int):
     return grid, mean, lo, hi
 
 
+def _stage_lines(ax, members: List[Run], color: str) -> None:
+    """Dotted lines where later stages began (median over seeds)."""
+    starts: Dict[int, list] = {}
+    for r in members:
+        for stage in r.stages[1:]:
+            starts.setdefault(stage["index"], []).append(stage["first_episode"])
+    for episodes in starts.values():
+        ax.axvline(float(np.median(episodes)), color=color, linestyle=":", linewidth=1)
+
+
 def _success_plot(groups, x_key: str, xlabel: str, path: Path, n_boot: int, boundaries: bool) -> bool:
     fig, ax = plt.subplots(figsize=(7, 4.2))
     drawn = False
@@ -55,13 +65,8 @@ def _success_plot(groups, x_key: str, xlabel: str, path: Path, n_boot: int, boun
         style = "-" if "(" not in name else "--"
         ax.plot(x, mean, style, color=color, label=f"{name} (n={len(curves)})")
         ax.fill_between(x, lo, hi, color=color, alpha=0.2)
-        if boundaries:  # where later stages began (median over seeds)
-            starts = {}
-            for r in members:
-                for s in r.stages[1:]:
-                    starts.setdefault(s["index"], []).append(s["first_episode"])
-            for episodes in starts.values():
-                ax.axvline(float(np.median(episodes)), color=color, linestyle=":", linewidth=1)
+        if boundaries:
+            _stage_lines(ax, members, color)
         drawn = True
     if not drawn:
         plt.close(fig)
@@ -102,6 +107,7 @@ def _reward_plot(groups, path: Path, window: int) -> bool:
             y = np.mean([_smooth(np.array([row[col] for row in r.metrics()[:n]], float), window)
                          for r in members], axis=0)
             ax.plot(x, y, color=f"C{k % 10}", label=f"{name} (n={len(members)})")
+            _stage_lines(ax, members, f"C{k % 10}")
             ax.set_title(f"{title} reward per episode (mean of last {window})", fontsize=9)
             ax.set_xlabel("training episodes")
             ax.grid(alpha=0.3)

@@ -6,10 +6,12 @@ machine (file locks), the default under the sweep directory.
 """
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Any, Dict, Optional
 
 import optuna
+import sqlalchemy.exc
 from optuna.storages import JournalStorage, RDBStorage
 from optuna.storages.journal import JournalFileBackend
 
@@ -31,7 +33,17 @@ def is_url(storage: str) -> bool:
 
 def open_storage(storage: str) -> optuna.storages.BaseStorage:
     if is_url(storage):
-        return RDBStorage(storage)
+        for attempt in range(5):
+            try:
+                return RDBStorage(storage)
+            except ImportError as e:
+                raise ConfigError(f"storage {storage!r}: its database driver is not installed "
+                                  f"({e.__cause__ or e}); for PostgreSQL: pip install 'psycopg[binary]'") from None
+            except sqlalchemy.exc.IntegrityError:
+                # two processes creating Optuna's tables in a new database at once: the loser retries
+                if attempt == 4:
+                    raise
+                time.sleep(0.5 + attempt)
     path = Path(storage)
     path.parent.mkdir(parents=True, exist_ok=True)
     return JournalStorage(JournalFileBackend(str(path)))

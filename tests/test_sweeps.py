@@ -1,5 +1,6 @@
 """The Optuna sweeper on the real run.py: trials, storage, resume, pruning, failures, two processes."""
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -90,16 +91,28 @@ def test_a_diverging_trial_is_failed_with_its_reason_and_the_sweep_goes_on(tmp_p
     assert json.loads((tmp_path / "trial_1" / "summary.json").read_text())["status"] == "failed"
 
 
-def test_two_sweepers_on_one_journal_share_the_study_without_duplicates(tmp_path):
-    storage = tmp_path / "shared.journal"
+def two_sweepers(storage: str, study: str, tmp_path):
+    """Two sweeper processes started together on one storage and study; their trials."""
     procs = [subprocess.Popen([sys.executable, "run.py", *SWEEP, "hydra.sweeper.n_trials=4",
-                               f"hydra.sweeper.storage={storage}", f"hydra.sweep.dir={tmp_path / name}"],
+                               f"hydra.sweeper.study_name={study}", f"hydra.sweeper.storage='{storage}'",
+                               f"hydra.sweep.dir={tmp_path / name}"],
                               cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
              for name in ("a", "b")]
     for p in procs:
         _, err = p.communicate(timeout=600)
         assert p.returncode == 0, err[-2000:]
-    done = trials(storage)
+    return trials(storage, study)
+
+
+@pytest.mark.parametrize("backend", ["journal", "postgresql"])
+def test_two_sweepers_on_one_storage_share_the_study_without_duplicates(backend, tmp_path):
+    if backend == "journal":
+        storage = str(tmp_path / "shared.journal")
+    else:  # .ci/run sets STEPWISE_PG_URL after starting a local PostgreSQL (.ci/postgres.sh)
+        storage = os.environ.get("STEPWISE_PG_URL")
+        if not storage:
+            pytest.skip("STEPWISE_PG_URL is not set (.ci/postgres.sh starts a local PostgreSQL)")
+    done = two_sweepers(storage, f"shared_{tmp_path.name}", tmp_path)
     numbers = [t.number for t in done]
     assert len(numbers) == len(set(numbers)) and 4 <= len(numbers) <= 5  # two may ask at the same moment
     assert all(t.state == TrialState.COMPLETE for t in done)
@@ -147,3 +160,19 @@ def test_a_resumed_sweep_fails_the_trial_its_dead_sweeper_left_running(tmp_path)
     first, second = trials(storage)
     assert first.state == TrialState.FAIL and f"pid {dead.pid}" in first.user_attrs["fail_reason"]
     assert second.state == TrialState.COMPLETE and (tmp_path / "trial_1" / "summary.json").exists()
+
+
+def test_every_sampler_and_pruner_named_in_the_config_builds_and_runs():
+    from sweeps.study import PRUNERS, SAMPLERS, make_pruner, make_sampler
+    grid = {"x": [0, 1, 2, 3]}
+    for name in SAMPLERS:
+        study = optuna.create_study(sampler=make_sampler(name, {}, seed=0, grid=grid))
+        study.optimize(lambda t: (t.suggest_int("x", 0, 3) - 2) ** 2, n_trials=6 if name != "grid" else 4)
+        assert len(study.trials) >= 4, name
+    needs = {"percentile": {"percentile": 25.0}, "threshold": {"lower": 0.1}}
+    for name in PRUNERS:
+        assert isinstance(make_pruner({"name": name, "options": needs.get(name, {})}), optuna.pruners.BasePruner)
+    with pytest.raises(ConfigError, match="options for percentile: .*'percentile'"):
+        make_pruner({"name": "percentile", "options": {}})
+    halving = make_pruner({"name": "successive_halving", "options": {"min_resource": 4, "reduction_factor": 2}})
+    assert isinstance(halving, optuna.pruners.SuccessiveHalvingPruner)
