@@ -50,7 +50,7 @@ def _stage_lines(ax, members: List[Run], color: str) -> None:
 
 def _success_plot(groups, x_key: str, xlabel: str, path: Path, n_boot: int, boundaries: bool) -> bool:
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    drawn = False
+    drawn, top = False, 0.0
     for k, (name, members) in enumerate(sorted(groups.items())):
         curves = []
         for r in members:
@@ -65,6 +65,7 @@ def _success_plot(groups, x_key: str, xlabel: str, path: Path, n_boot: int, boun
         style = "-" if "(" not in name else "--"
         ax.plot(x, mean, style, color=color, label=f"{name} (n={len(curves)})")
         ax.fill_between(x, lo, hi, color=color, alpha=0.2)
+        top = max(top, float(np.nanmax(hi)))
         if boundaries:
             _stage_lines(ax, members, color)
         drawn = True
@@ -73,7 +74,7 @@ def _success_plot(groups, x_key: str, xlabel: str, path: Path, n_boot: int, boun
         return False
     ax.set_xlabel(xlabel)
     ax.set_ylabel("success rate on the final task (evaluation)")
-    ax.set_ylim(-0.02, 1.02)
+    ax.set_ylim(-0.02, min(1.02, max(0.1, 1.15 * top)))  # low rates stay readable
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     if boundaries:

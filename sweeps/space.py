@@ -46,6 +46,8 @@ def format_value(v: Any) -> str:
         return "true" if v else "false"
     if v is None:
         return "null"
+    if isinstance(v, str) and any(c in v for c in " ,()[]{}=:'\""):
+        return "'" + v.replace("\\", "\\\\").replace("'", "\\'") + "'"  # Hydra's quoted string
     return str(v)
 
 
@@ -56,7 +58,7 @@ def distribution(override: Override) -> BaseDistribution:
     if isinstance(value, ChoiceSweep):
         if log:
             raise ConfigError(f"{key}: tag(log, ...) applies to interval and range, not choice")
-        return CategoricalDistribution([v for v in value.list])
+        return CategoricalDistribution(list(value.list))
     if isinstance(value, RangeSweep):
         values = list(value.range())  # Hydra's range excludes stop, like Python's; Optuna's high includes it
         if not values:

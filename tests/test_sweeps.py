@@ -32,6 +32,9 @@ def test_search_spaces_follow_hydra_grammar():
     assert s.fixed == ["g=3"]
     assert s.overrides({"a": 0.5, "e.f": 2}) == ["g=3", "a=0.5", "+e.f=2"]
     assert space.parse(["b=range(1,4)", "c=x,y"]).grid() == {"b": [1, 2, 3], "c": ["x", "y"]}
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    for value in ("plain", "a b,c'd", "x=(1)"):  # a sampled choice survives the trip into a job's overrides
+        assert OverridesParser.create().parse_override(f"k={space.format_value(value)}").value() == value
     with pytest.raises(ConfigError, match="no grid"):
         space.parse(["a=interval(0,1)"]).grid()
     with pytest.raises(ConfigError, match="low end"):
@@ -176,3 +179,18 @@ def test_every_sampler_and_pruner_named_in_the_config_builds_and_runs():
         make_pruner({"name": "percentile", "options": {}})
     halving = make_pruner({"name": "successive_halving", "options": {"min_resource": 4, "reduction_factor": 2}})
     assert isinstance(halving, optuna.pruners.SuccessiveHalvingPruner)
+
+
+@pytest.mark.parametrize("preset", ["shaping", "stage_lengths", "thresholds"])
+def test_each_search_preset_selects_the_sweeper_and_searches_keys_the_config_has(preset):
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    import run  # noqa: F401  registers the config schema
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[f"search={preset}"], return_hydra_config=True)
+    assert cfg.hydra.sweeper._target_.endswith("OptunaSweeper")
+    searched = space.parse([f"{k}={v}" for k, v in cfg.hydra.sweeper.params.items()])
+    assert searched.distributions
+    for key in searched.distributions:
+        assert OmegaConf.select(cfg, key) is not None, key
