@@ -72,7 +72,7 @@ class Orchestrator:
     def __init__(self, cfg: ExperimentConfig, run_dir: Path, checkpoint: Optional[dict] = None,
                  report: Optional[Callable[[int, float], None]] = None):
         self.cfg, self.run_dir = cfg, Path(run_dir)
-        self.report = report  # called as report(total_episodes, eval_success_rate) after each eval
+        self.report = report  # called as report(scheduled_episode, eval_success_rate) after each eval
         self.stages = list(cfg.curriculum.stages.items())
         self.stage_envs = [stage_env(cfg.env, s, n) for n, s in self.stages]
         self.stage_rewards = [Reward(stage_reward(cfg.reward, s.reward)) for _, s in self.stages]
@@ -237,8 +237,8 @@ class Orchestrator:
                           "success_rate": float(success.mean()), "mean_return": float(ret.mean()),
                           "mean_length": float(length.mean())})
         self.evals.flush()
-        if self.report is not None:
-            self.report(st["episodes"], float(success.mean()))
+        if self.report is not None:  # at the scheduled point k * eval.every, the same steps in every trial
+            self.report(cfg.eval.every * (st["episodes"] // cfg.eval.every), float(success.mean()))
 
     def _checkpoint(self, env, obs, acc, promo) -> None:
         """Everything the loop needs to go on exactly; env None at a stage boundary. Composer

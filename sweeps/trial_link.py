@@ -2,7 +2,8 @@
 
 The sweeper hands each job `trial.study`, `trial.storage` and `trial.number`; the job
 reports every evaluation's success rate at step = total training episodes (so trials
-with different stage lengths are compared at equal training cost) and stops when the
+with different stage lengths are compared at equal training cost; the evaluation's
+scheduled point k * eval.every, so that every trial reports at the same steps) and stops when the
 study's pruner says so. The sweeper, not the job, tells the trial's final state.
 """
 from __future__ import annotations

@@ -44,12 +44,16 @@ def test_search_spaces_follow_hydra_grammar():
 
 
 def test_a_tiny_study_completes_its_trials_and_a_second_sweep_continues_it(tmp_path):
-    res = run(SWEEP + ["hydra.sweeper.n_trials=2", f"hydra.sweep.dir={tmp_path}"])
+    res = run(SWEEP + ["hydra.sweeper.n_trials=2", "eval.every=3", f"hydra.sweep.dir={tmp_path}"])
     assert res.returncode == 0, res.stderr[-2000:]
     done = trials(tmp_path / "optuna.journal")
     assert [(t.number, t.state) for t in done] == [(0, TrialState.COMPLETE), (1, TrialState.COMPLETE)]
     for t in done:
         run_dir = tmp_path / f"trial_{t.number}"
+        # 4 envs end their episodes together, so evaluations run at episodes 4 and 8 and report
+        # at their scheduled points 3 and 6
+        assert [e.split(",")[1] for e in (run_dir / "eval.csv").read_text().split()[1:]] == ["4", "8"]
+        assert list(t.intermediate_values) == [3, 6]
         assert t.user_attrs["run_dir"] == str(run_dir)
         assert json.loads((run_dir / "trial.json").read_text())["number"] == t.number
         summary = json.loads((run_dir / "summary.json").read_text())
