@@ -28,6 +28,7 @@ class Run:
     stages: List[dict]
     condition: str = ""
     reason: Optional[str] = None
+    trial: Optional[int] = None  # the Optuna trial number (trial.json) in a sweep
     _metrics: Optional[List[dict]] = field(default=None, repr=False)
 
     def metrics(self) -> List[dict]:
@@ -77,9 +78,10 @@ def load_run(path: Path) -> Run:
         if not all(isinstance(row.get(k), float) for k in ("episode", "final_stage_episode", "success_rate")):
             raise CompareError(f"{path}/eval.csv line {i} is not a complete evaluation row: {row}")
     flat = {k: v for k, v in flatten(config).items() if not k.startswith(NOT_CONDITION)}
+    trial = json.loads((path / "trial.json").read_text())["number"] if (path / "trial.json").exists() else None
     return Run(path=path, config=config, flat=flat, status=summary["status"] if summary else "unfinished",
                summary=summary, evals=evals, stages=stages,
-               reason=summary.get("reason") if summary else None)
+               reason=summary.get("reason") if summary else None, trial=trial)
 
 
 def find_runs(paths: List[str]) -> List[Run]:

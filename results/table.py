@@ -55,6 +55,7 @@ def build(runs: List[Run], level: float, n_boot: int) -> List[dict]:
             "episodes_mean": float(np.mean([n["episodes"] for n in nums])),
             "env_steps_mean": float(np.mean([n["env_steps"] for n in nums])),
             "wall_minutes_mean": float(np.mean([n["wall"] for n in nums])) / 60,
+            "trials": " ".join(str(t) for t in sorted(r.trial for r in members if r.trial is not None)),
         })
     return rows
 
@@ -78,6 +79,8 @@ def _cell(key: str, value) -> str:
 def markdown(rows: List[dict], level: float) -> str:
     head = ["condition", "status", "seeds", "final success (mean)", "95% CI", "IQM",
             f"episodes to {level:g} (median)", f"reached {level:g}", "AUC", "episodes", "env steps", "wall min"]
+    with_trials = any(r["trials"] for r in rows)  # a sweep: name the Optuna trials of each row
+    head += ["trials"] if with_trials else []
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         ci = f"[{_cell('final_success', r['final_success_ci_low'])}, {_cell('final_success', r['final_success_ci_high'])}]"
@@ -86,6 +89,7 @@ def markdown(rows: List[dict], level: float) -> str:
                  _cell("episodes", r[f"episodes_to_{level:g}_median"]), r[f"reached_{level:g}"],
                  _cell("auc", r["auc"]), _cell("episodes", r["episodes_mean"]),
                  _cell("env_steps", r["env_steps_mean"]), _cell("wall", r["wall_minutes_mean"])]
+        cells += [r["trials"]] if with_trials else []
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 

@@ -1,4 +1,5 @@
 """The Optuna sweeper on the real run.py: trials, storage, resume, pruning, failures, two processes."""
+import csv
 import json
 import os
 import subprocess
@@ -63,7 +64,7 @@ def test_a_tiny_study_completes_its_trials_and_a_second_sweep_continues_it(tmp_p
     best = json.loads((tmp_path / "optuna_best.json").read_text())
     assert best[0]["number"] in (0, 1)
     # same sweep dir, so same storage: the study goes on from trial 2 to n_trials=3
-    res = run(SWEEP + ["hydra.sweeper.n_trials=3", f"hydra.sweep.dir={tmp_path}"])
+    res = run(SWEEP + ["hydra.sweeper.n_trials=3", "eval.every=3", f"hydra.sweep.dir={tmp_path}"])
     assert res.returncode == 0, res.stderr[-2000:]
     assert [t.number for t in trials(tmp_path / "optuna.journal")] == [0, 1, 2]
     assert (tmp_path / "trial_2" / "summary.json").exists()
@@ -73,6 +74,12 @@ def test_a_tiny_study_completes_its_trials_and_a_second_sweep_continues_it(tmp_p
                           str(tmp_path / "optuna.journal"), "-f", "json"], capture_output=True, text=True, cwd=ROOT)
     assert cli.returncode == 0, cli.stderr[-1000:]
     assert json.loads(cli.stdout)["state"] == "COMPLETE"
+    # compare.py reads a sweep directory: one row per sampled condition, named by its trial
+    res = run([str(tmp_path), "--no-plots"], script="compare.py")
+    assert res.returncode == 0, res.stderr[-2000:]
+    rows = list(csv.DictReader(open(tmp_path / "comparison" / "results.csv")))
+    assert sorted(r["trials"] for r in rows) == ["0", "1", "2"]
+    assert all(r["condition"].startswith("reward.terms.first_touch.weight=") for r in rows)
 
 
 def test_a_pruner_that_always_prunes_stops_every_trial_at_its_first_evaluation(tmp_path):

@@ -102,6 +102,10 @@ class OptunaSweeper(Sweeper):
         if [d.name.lower() for d in study.directions] != self.directions:
             raise ConfigError(f"study {self.study_name!r} in {storage_spec} has directions "
                               f"{[d.name.lower() for d in study.directions]}, not {self.directions}")
+        seed, done_before = self.sampler.get("seed"), len(study.get_trials(deepcopy=False))
+        if seed is not None and done_before:  # a resumed study: do not replay the first sweep's proposals
+            study.sampler = make_sampler(self.sampler["name"], self.sampler.get("options") or {},
+                                         seed + done_before, grid=grid)
         study.set_user_attr(PRUNER_ATTR, self.pruner)
         self._fail_orphans(study, storage)
         n_trials = self.n_trials if grid is None else min(self.n_trials, math.prod(len(v) for v in grid.values()))
