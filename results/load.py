@@ -32,8 +32,9 @@ class Run:
     _metrics: Optional[List[dict]] = field(default=None, repr=False)
 
     def metrics(self) -> List[dict]:
-        if self._metrics is None:
-            self._metrics = read_csv(self.path / "metrics.csv")
+        if self._metrics is None:  # a running job's last line may be half written
+            self._metrics = [row for row in read_csv(self.path / "metrics.csv")
+                             if None not in row.values() and isinstance(row.get("episode"), float)]
         return self._metrics
 
 
@@ -61,24 +62,32 @@ def flatten(tree, prefix: str = "") -> Dict[str, str]:
     return out
 
 
+def _read_json(path: Path, default):
+    if not path.exists():
+        return default
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as e:
+        raise CompareError(f"{path} is corrupt: {e}") from None
+
+
 def load_run(path: Path) -> Run:
     try:
         config = OmegaConf.to_container(OmegaConf.load(path / ".hydra" / "config.yaml"), resolve=False)
     except Exception as e:  # a truncated or hand-edited file
         raise CompareError(f"{path}/.hydra/config.yaml cannot be read: {e}") from None
-    summary = None
-    if (path / "summary.json").exists():
-        try:
-            summary = json.loads((path / "summary.json").read_text())
-        except json.JSONDecodeError as e:
-            raise CompareError(f"{path}/summary.json is corrupt: {e}") from None
-    stages = json.loads((path / "stages.json").read_text()) if (path / "stages.json").exists() else []
+    summary = _read_json(path / "summary.json", None)
+    stages = _read_json(path / "stages.json", [])
     evals = read_csv(path / "eval.csv")
-    for i, row in enumerate(evals, start=2):
-        if not all(isinstance(row.get(k), float) for k in ("episode", "final_stage_episode", "success_rate")):
-            raise CompareError(f"{path}/eval.csv line {i} is not a complete evaluation row: {row}")
+    complete = [all(isinstance(row.get(k), float) for k in ("episode", "final_stage_episode", "success_rate"))
+                for row in evals]
+    if summary is None and complete and not complete[-1]:
+        evals, complete = evals[:-1], complete[:-1]  # a running job's last line may be half written
+    if not all(complete):
+        i = complete.index(False)
+        raise CompareError(f"{path}/eval.csv line {i + 2} is not a complete evaluation row: {evals[i]}")
     flat = {k: v for k, v in flatten(config).items() if not k.startswith(NOT_CONDITION)}
-    trial = json.loads((path / "trial.json").read_text())["number"] if (path / "trial.json").exists() else None
+    trial = _read_json(path / "trial.json", {}).get("number")
     return Run(path=path, config=config, flat=flat, status=summary["status"] if summary else "unfinished",
                summary=summary, evals=evals, stages=stages,
                reason=summary.get("reason") if summary else None, trial=trial)

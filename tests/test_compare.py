@@ -92,7 +92,10 @@ def test_compare_groups_runs_by_the_keys_that_differ(multirun, tmp_path):
 def test_unfinished_and_failed_runs_get_their_own_rows(multirun, tmp_path):
     runs = tmp_path / "runs"
     shutil.copytree(multirun, runs, ignore=shutil.ignore_patterns("comparison"))
-    (runs / "0" / "summary.json").unlink()  # as if killed
+    (runs / "0" / "summary.json").unlink()  # as if killed, or still running: half-written last lines
+    for name in ("eval.csv", "metrics.csv"):
+        with open(runs / "0" / name, "a") as f:
+            f.write("9,1")
     summary = runs / "3" / "summary.json"
     summary.write_text(summary.read_text().replace('"finished"', '"failed"'))
     res = run([str(runs), "--no-plots"], script="compare.py")
@@ -121,5 +124,8 @@ def test_compare_refuses_what_it_cannot_compare(multirun, tmp_path):
     assert sorted(p for p in mixed.rglob("*")) == before  # nothing written
     res = run([str(mixed), "--mixed-tasks", "--no-plots"], script="compare.py")
     assert res.returncode == 0 and "env.ball_out" in res.stdout
+    (mixed / "1" / "summary.json").write_text("{")
+    res = run([str(mixed), "--mixed-tasks"], script="compare.py")
+    assert res.returncode == 2 and f"{mixed / '1' / 'summary.json'} is corrupt" in res.stderr, res.stderr
     res = run([str(multirun), "--level", "2"], script="compare.py")
     assert res.returncode == 2 and "--level=2.0: must be in [0, 1]" in res.stderr

@@ -197,7 +197,8 @@ def test_each_search_preset_selects_the_sweeper_and_searches_keys_the_config_has
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
-    import run  # noqa: F401  registers the config schema
+    import importlib
+    importlib.import_module("run")  # registers the config schema (stepwise_schema)
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         cfg = compose(config_name="config", overrides=[f"search={preset}"], return_hydra_config=True)
     assert cfg.hydra.sweeper._target_.endswith("OptunaSweeper")

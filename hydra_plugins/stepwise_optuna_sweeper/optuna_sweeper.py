@@ -13,7 +13,7 @@ import math
 import os
 import socket
 from pathlib import Path
-from typing import Any, List, Optional
+from typing import Any, List
 
 import optuna
 from hydra.core.plugins import Plugins
