@@ -98,8 +98,9 @@ def test_unfinished_and_failed_runs_get_their_own_rows(multirun, tmp_path):
             f.write("9,1")
     summary = runs / "3" / "summary.json"
     summary.write_text(summary.read_text().replace('"finished"', '"failed"'))
-    res = run([str(runs), "--no-plots"], script="compare.py")
+    res = run([str(runs)], script="compare.py")  # plots too: they read the half-written metrics.csv
     assert res.returncode == 0, res.stderr[-2000:]
+    assert (runs / "comparison" / "rewards.png").exists()
     rows = read_table(runs / "comparison" / "results.csv")
     assert [(r["condition"], r["status"], r["seeds"]) for r in rows] == [
         ("reward=shaped", "finished", "1"), ("reward=shaped", "failed", "1"),
