@@ -44,13 +44,13 @@ def main(argv=None) -> int:
         keys = label_conditions(runs)
         rows = table.build(runs, args.level, args.bootstrap)
         out = Path(args.out) if args.out else Path(args.dirs[0]) / "comparison"
-        table.write(rows, args.level, out)
+        text = table.write(rows, args.level, out)
         made = [] if args.no_plots else plots.write(runs, out, args.bootstrap, args.smooth)
     except CompareError as e:
         print(f"compare.py: error: {e}", file=sys.stderr)
         return 2
     print(f"{len(runs)} runs; conditions differ in: {', '.join(keys) or 'nothing (one condition)'}\n")
-    print(table.markdown(rows, args.level))
+    print(text)
     print(NOTES.format(level=args.level))
     for r in runs:
         if r.status != "finished":

@@ -42,10 +42,8 @@ class CsvLog:
         self.path, self.columns = path, columns
         if keep_rows and path.exists():
             self._truncate(keep_rows)
-            self.rows = keep_rows
             self.f = open(path, "a", newline="")
         else:
-            self.rows = 0
             self.f = open(path, "w", newline="")
             self.f.write(",".join(columns) + "\n")
         self.writer = csv.DictWriter(self.f, fieldnames=columns, extrasaction="ignore")
@@ -61,7 +59,6 @@ class CsvLog:
 
     def write(self, row: dict) -> None:
         self.writer.writerow(row)
-        self.rows += 1
 
     def flush(self) -> None:
         self.f.flush()

@@ -122,8 +122,8 @@ def check_same_task(runs: List[Run]) -> None:
         tasks.setdefault(json.dumps(final_task(r), sort_keys=True, default=str), []).append(r)
     if len(tasks) > 1:
         groups = list(tasks.values())
-        a, b = final_task(groups[0][0]), final_task(groups[1][0])
-        diff = sorted(k for k in set(flatten(a)) | set(flatten(b)) if flatten(a).get(k) != flatten(b).get(k))
+        a, b = flatten(final_task(groups[0][0])), flatten(final_task(groups[1][0]))
+        diff = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
         raise CompareError(f"the runs are evaluated on different final tasks ({', '.join(diff)} differ, e.g. "
                            f"{groups[0][0].path} and {groups[1][0].path}), so their success rates are not "
                            "comparable; compare them separately or pass --mixed-tasks")

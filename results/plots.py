@@ -86,12 +86,11 @@ def _success_plot(groups, x_key: str, xlabel: str, path: Path, n_boot: int, boun
 
 
 def _smooth(y: np.ndarray, window: int) -> np.ndarray:
+    """Trailing mean over up to `window` episodes."""
     c = np.cumsum(np.insert(y, 0, 0.0))
-    out = np.empty_like(y)
-    for i in range(len(y)):  # trailing mean over up to `window` episodes
-        lo = max(0, i + 1 - window)
-        out[i] = (c[i + 1] - c[lo]) / (i + 1 - lo)
-    return out
+    end = np.arange(1, len(y) + 1)
+    start = np.maximum(0, end - window)
+    return (c[end] - c[start]) / (end - start)
 
 
 def _reward_plot(groups, path: Path, window: int) -> bool:

@@ -94,10 +94,13 @@ def markdown(rows: List[dict], level: float) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write(rows: List[dict], level: float, out: Path) -> None:
+def write(rows: List[dict], level: float, out: Path) -> str:
+    """Write results.md and results.csv to out; return the Markdown table."""
     out.mkdir(parents=True, exist_ok=True)
-    (out / "results.md").write_text(markdown(rows, level))
+    text = markdown(rows, level)
+    (out / "results.md").write_text(text)
     with open(out / "results.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
+    return text

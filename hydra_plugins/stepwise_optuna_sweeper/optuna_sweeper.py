@@ -165,14 +165,13 @@ class OptunaSweeper(Sweeper):
     def _fail_orphans(self, study, storage) -> None:
         """Running trials left by a dead sweeper process on this host are failed, so a resumed
         sweep reruns their budget instead of counting them forever."""
-        host = socket.gethostname()
+        host, study_id = socket.gethostname(), storage.get_study_id_from_name(study.study_name)
         for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
             owner = str(t.user_attrs.get(SWEEPER_ATTR, ""))
             name, _, pid = owner.partition(":")
             if name != host or not pid.isdigit() or _alive(int(pid)):
                 continue
-            trial_id = storage.get_trial_id_from_study_id_trial_number(
-                storage.get_study_id_from_name(study.study_name), t.number)
+            trial_id = storage.get_trial_id_from_study_id_trial_number(study_id, t.number)
             storage.set_trial_user_attr(trial_id, "fail_reason", f"its sweeper (pid {pid}) is gone")
             study.tell(t.number, state=TrialState.FAIL)
             log.info(f"trial {t.number}: its sweeper process {pid} is gone; marked failed")
