@@ -39,6 +39,13 @@ def open_storage(storage: str) -> optuna.storages.BaseStorage:
             except ImportError as e:
                 raise ConfigError(f"storage {storage!r}: its database driver is not installed "
                                   f"({e.__cause__ or e}); for PostgreSQL: pip install 'psycopg[binary]'") from None
+            except sqlalchemy.exc.ArgumentError:
+                raise ConfigError(f"hydra.sweeper.storage={storage!r} is not a database URL; allowed "
+                                  "dialect://user:password@host/db (e.g. sqlite:///study.db) or a file path "
+                                  "for a journal file") from None
+            except sqlalchemy.exc.OperationalError as e:
+                raise ConfigError(f"hydra.sweeper.storage={storage!r}: cannot connect "
+                                  f"({str(e.orig).strip().splitlines()[0] if e.orig else e})") from None
             except sqlalchemy.exc.IntegrityError:
                 # two processes creating Optuna's tables in a new database at once: the loser retries
                 if attempt == 4:

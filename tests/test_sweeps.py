@@ -153,6 +153,8 @@ def test_multi_objective_study_in_an_rdb_storage_records_both_metrics(tmp_path):
     ("hydra.sweeper.metrics=[objective,env_steps]", "needs one direction each"),
     ("hydra.sweeper.direction=up", "allowed maximize, minimize"),
     ("hydra.sweeper.colour=red", "colour"),
+    ("hydra.sweeper.storage='not a url://x'", "is not a database URL; allowed dialect://"),
+    ("hydra.sweeper.storage='sqlite:////nonexistent/dir/s.db'", "cannot connect (unable to open database file)"),
 ])
 def test_bad_sweeper_options_fail_before_any_trial(override, needle, tmp_path):
     res = run(SWEEP + [override, f"hydra.sweep.dir={tmp_path}"], timeout=120)
