@@ -6,10 +6,15 @@ machine (file locks), the default under the sweep directory.
 """
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import hashlib
+import tempfile
 import time
 from pathlib import Path
-from typing import Any, Dict, Optional
+from typing import Any, Dict, Iterator, Optional
 
+import numpy as np
 import optuna
 import sqlalchemy.exc
 from optuna.storages import JournalStorage, RDBStorage
@@ -17,8 +22,17 @@ from optuna.storages.journal import JournalFileBackend
 
 from envs.config import ConfigError
 
+
+class AskTellGridSampler(optuna.samplers.GridSampler):
+    """Optuna's GridSampler calls study.stop() once the grid is used up, which raises outside
+    study.optimize; the sweeper asks and tells, and stops at n_trials (capped at the grid's size)."""
+
+    def after_trial(self, study, trial, state, values) -> None:
+        pass
+
+
 SAMPLERS = {"tpe": optuna.samplers.TPESampler, "random": optuna.samplers.RandomSampler,
-            "cmaes": optuna.samplers.CmaEsSampler, "grid": optuna.samplers.GridSampler,
+            "cmaes": optuna.samplers.CmaEsSampler, "grid": AskTellGridSampler,
             "nsga2": optuna.samplers.NSGAIISampler}
 PRUNERS = {"none": optuna.pruners.NopPruner, "median": optuna.pruners.MedianPruner,
            "successive_halving": optuna.pruners.SuccessiveHalvingPruner,
@@ -54,6 +68,31 @@ def open_storage(storage: str) -> optuna.storages.BaseStorage:
     path = Path(storage)
     path.parent.mkdir(parents=True, exist_ok=True)
     return JournalStorage(JournalFileBackend(str(path)))
+
+
+@contextlib.contextmanager
+def ask_lock(storage: str) -> Iterator[None]:
+    """Held while a sweeper counts the study's trials and asks new ones, so sweeper processes
+    on this machine never ask past n_trials together. (Processes on other machines, sharing an
+    RDB, are not covered: they may overshoot by one trial each.)"""
+    if is_url(storage):
+        path = Path(tempfile.gettempdir()) / f"stepwise-ask-{hashlib.sha1(storage.encode()).hexdigest()[:16]}.lock"
+    else:
+        path = Path(storage + ".ask-lock")  # not <journal>.lock: Optuna's journal file lock uses that name
+    with open(path, "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def worker_seed(seed: Optional[int], trials_before: int, worker: int) -> Optional[int]:
+    """The sampler seed of one sweeper process. A resumed study or a second worker gets a seed
+    of its own, so it does not replay the proposals of the first sweep or of worker 0."""
+    if seed is None or (trials_before, worker) == (0, 0):
+        return seed
+    return int(np.random.SeedSequence([seed, trials_before, worker]).generate_state(1)[0])
 
 
 def _build(table: Dict[str, Any], kind: str, name: str, options: Dict[str, Any], **extra):

@@ -82,6 +82,17 @@ def test_a_tiny_study_completes_its_trials_and_a_second_sweep_continues_it(tmp_p
     assert all(r["condition"].startswith("reward.terms.first_touch.weight=") for r in rows)
 
 
+def test_a_grid_sweep_runs_every_grid_point_once_and_ends_cleanly(tmp_path):
+    res = run(["-m", "hydra/sweeper=optuna", "hydra.sweeper.sampler.name=grid", "hydra.sweeper.n_trials=5",
+               "reward.terms.first_touch.weight=choice(0,1)", "curriculum.stages.train.episodes=4,8"]
+              + [a for a in TINY_SINGLE if not a.startswith("curriculum.stages.")] + [f"hydra.sweep.dir={tmp_path}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    done = trials(tmp_path / "optuna.journal")
+    assert all(t.state == TrialState.COMPLETE for t in done)
+    assert sorted((t.params["reward.terms.first_touch.weight"], t.params["curriculum.stages.train.episodes"])
+                  for t in done) == [(0, 4), (0, 8), (1, 4), (1, 8)]  # n_trials=5 is capped at the grid's 4
+
+
 def test_a_pruner_that_always_prunes_stops_every_trial_at_its_first_evaluation(tmp_path):
     res = run(SWEEP + ["hydra.sweeper.n_trials=2", "hydra.sweeper.pruner.name=threshold",
                        "+hydra.sweeper.pruner.options.lower=1.1", f"hydra.sweep.dir={tmp_path}"])

@@ -27,6 +27,7 @@ class OptunaSweeperConf:
     metrics: List[str] = field(default_factory=lambda: ["objective"])  # summary.json keys
     n_trials: int = 20  # trials in the study in all, counting earlier sweeps and other processes
     n_jobs: int = 1  # trials launched together in one launcher batch
+    workers: int = 1  # sweeper processes on this machine sharing the study: steady state (workers.py)
     sampler: SamplerConf = field(default_factory=SamplerConf)
     pruner: PrunerConf = field(default_factory=PrunerConf)
     params: Dict[str, str] = field(default_factory=dict)  # key -> search space in Hydra's grammar

@@ -3,7 +3,8 @@
 Each round asks up to n_jobs trials, launches them as one batch through the configured
 launcher (basic: one after another in this process; joblib: in parallel worker
 processes), and tells each trial's end from its job's return: the objective, TrialPruned
-(the job's own pruning, see sweeps/trial_link.py) or a failure with its reason.
+(the job's own pruning, see sweeps/trial_link.py) or a failure with its reason. With
+workers > 1, that many sweeper processes share the study (steady state, see workers.py).
 """
 from __future__ import annotations
 
@@ -24,7 +25,9 @@ from optuna.trial import TrialState
 
 from envs.config import ConfigError
 from sweeps import space as search_space
-from sweeps.study import PRUNER_ATTR, is_url, make_pruner, make_sampler, open_storage
+from sweeps.study import PRUNER_ATTR, ask_lock, is_url, make_pruner, make_sampler, open_storage, worker_seed
+
+from . import workers as sweep_workers
 
 log = logging.getLogger(__name__)
 METRICS = ("objective", "final_success_rate", "last_eval_success_rate", "episodes", "env_steps",
@@ -39,12 +42,12 @@ def _quote(value: str) -> str:
 
 
 class OptunaSweeper(Sweeper):
-    def __init__(self, study_name, storage, direction, metrics, n_trials, n_jobs, sampler, pruner, params):
+    def __init__(self, study_name, storage, direction, metrics, n_trials, n_jobs, workers, sampler, pruner, params):
         self.study_name, self.storage = study_name, storage
         self.directions = list(direction) if isinstance(direction, (list, tuple)) or OmegaConf.is_list(direction) \
             else [direction]
         self.metrics = list(metrics)
-        self.n_trials, self.n_jobs = n_trials, n_jobs
+        self.n_trials, self.n_jobs, self.workers = n_trials, n_jobs, workers
         self.sampler = OmegaConf.to_container(sampler) if isinstance(sampler, DictConfig) else dict(sampler)
         self.pruner = OmegaConf.to_container(pruner) if isinstance(pruner, DictConfig) else dict(pruner)
         self.params = dict(params or {})
@@ -70,8 +73,9 @@ class OptunaSweeper(Sweeper):
         if len(self.directions) > 1 and self.pruner["name"] != "none":
             raise ConfigError("hydra.sweeper.pruner: Optuna prunes single-objective studies only; "
                               "use pruner.name=none with several directions")
-        if self.n_trials < 1 or self.n_jobs < 1:
-            raise ConfigError(f"hydra.sweeper.n_trials={self.n_trials}, n_jobs={self.n_jobs}: both must be >= 1")
+        if min(self.n_trials, self.n_jobs, self.workers) < 1:
+            raise ConfigError(f"hydra.sweeper.n_trials={self.n_trials}, n_jobs={self.n_jobs}, "
+                              f"workers={self.workers}: each must be >= 1")
 
     def sweep(self, arguments: List[str]) -> Any:
         try:
@@ -90,9 +94,11 @@ class OptunaSweeper(Sweeper):
         sampler = make_sampler(self.sampler["name"], self.sampler.get("options") or {}, self.sampler.get("seed"),
                                grid=grid)
         make_pruner(self.pruner)  # fails here, not in every job, on a bad pruner
-        sweep_dir = Path(self.config.hydra.sweep.dir)
+        worker = sweep_workers.worker_index()
+        sweep_dir = Path(self.config.hydra.sweep.dir).resolve()
         sweep_dir.mkdir(parents=True, exist_ok=True)
-        OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
+        if worker == 0:  # a worker's config differs only in workers=1
+            OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
         storage_spec = self.storage or str(sweep_dir / "optuna.journal")
         if not is_url(storage_spec):
             storage_spec = str(Path(storage_spec).resolve())
@@ -102,21 +108,38 @@ class OptunaSweeper(Sweeper):
         if [d.name.lower() for d in study.directions] != self.directions:
             raise ConfigError(f"study {self.study_name!r} in {storage_spec} has directions "
                               f"{[d.name.lower() for d in study.directions]}, not {self.directions}")
-        seed, done_before = self.sampler.get("seed"), len(study.get_trials(deepcopy=False))
-        if seed is not None and done_before:  # a resumed study: do not replay the first sweep's proposals
-            study.sampler = make_sampler(self.sampler["name"], self.sampler.get("options") or {},
-                                         seed + done_before, grid=grid)
+        seed = self.sampler.get("seed")
+        own_seed = worker_seed(seed, len(study.get_trials(deepcopy=False)), worker)
+        if own_seed != seed:
+            study.sampler = make_sampler(self.sampler["name"], self.sampler.get("options") or {}, own_seed,
+                                         grid=grid)
         study.set_user_attr(PRUNER_ATTR, self.pruner)
         self._fail_orphans(study, storage)
         n_trials = self.n_trials if grid is None else min(self.n_trials, math.prod(len(v) for v in grid.values()))
         log.info(f"Optuna study {self.study_name!r} in {storage_spec}: {len(study.trials)} trials so far, "
                  f"{n_trials} in all; sampler {self.sampler['name']}, pruner {self.pruner['name']}")
+        procs = []
+        if self.workers > 1 and worker == 0:
+            procs = sweep_workers.start(self.workers, sweep_dir, [f"hydra.sweep.dir={_quote(str(sweep_dir))}",
+                                                                  f"hydra.sweeper.storage={_quote(storage_spec)}"])
+        try:
+            returns = self._run_trials(study, space, grid, storage_spec, n_trials)
+        except BaseException:
+            sweep_workers.stop(procs)
+            raise
+        sweep_workers.wait(procs, sweep_dir)
+        if worker == 0:
+            self._log_best(study, sweep_dir)
+        return returns
+
+    def _run_trials(self, study, space, grid, storage_spec: str, n_trials: int) -> List[Any]:
         returns = []
         while True:
-            remaining = n_trials - len(study.get_trials(deepcopy=False))  # every state, other processes' too
-            if remaining <= 0:
+            with ask_lock(storage_spec):  # count and ask as one step among this machine's sweepers
+                remaining = n_trials - len(study.get_trials(deepcopy=False))  # every state, other processes' too
+                trials = [study.ask(space.distributions) for _ in range(min(self.n_jobs, max(remaining, 0)))]
+            if not trials:
                 break
-            trials = [study.ask(space.distributions) for _ in range(min(self.n_jobs, remaining))]
             batch = []
             for t in trials:
                 t.set_user_attr(SWEEPER_ATTR, f"{socket.gethostname()}:{os.getpid()}")
@@ -135,7 +158,6 @@ class OptunaSweeper(Sweeper):
             for t, r in zip(trials, results):
                 self._tell(study, t, r)
             returns.append(results)
-        self._log_best(study, sweep_dir)
         return returns
 
     # --- ends of trials --------------------------------------------------------------

@@ -9,6 +9,7 @@ direction: maximize      # or [maximize, minimize] with two metrics
 metrics: [objective]     # summary.json numbers: objective, final_success_rate, last_eval_success_rate, episodes, env_steps, wall_seconds
 n_trials: 20             # trials in the study in all (earlier sweeps and other processes count)
 n_jobs: 1                # trials per launcher batch (with hydra/launcher=joblib: run in parallel)
+workers: 1               # sweeper processes sharing the study, each starting a trial when its last ends
 sampler:
   name: tpe              # tpe | random | cmaes | grid | nsga2
   seed: null
