@@ -139,11 +139,26 @@ def test_two_sweepers_on_one_storage_share_the_study_without_duplicates(backend,
             pytest.skip("STEPWISE_PG_URL is not set (.ci/postgres.sh starts a local PostgreSQL)")
     done = two_sweepers(storage, f"shared_{tmp_path.name}", tmp_path)
     numbers = [t.number for t in done]
-    assert len(numbers) == len(set(numbers)) and 4 <= len(numbers) <= 5  # two may ask at the same moment
+    assert sorted(numbers) == [0, 1, 2, 3]  # counting and asking hold one lock on this machine: no overshoot
     assert all(t.state == TrialState.COMPLETE for t in done)
     run_dirs = [t.user_attrs["run_dir"] for t in done]
     assert len(set(run_dirs)) == len(run_dirs)
     assert len({t.user_attrs["sweeper"] for t in done}) == 2  # both processes ran trials
+
+
+def test_workers_share_one_study_in_one_sweep_dir(tmp_path):
+    res = run(SWEEP + ["hydra.sweeper.n_trials=6", "hydra.sweeper.workers=2", "sim.nthread=1",
+                       f"hydra.sweep.dir={tmp_path}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    done = trials(tmp_path / "optuna.journal")
+    assert sorted(t.number for t in done) == list(range(6)) and all(t.state == TrialState.COMPLETE for t in done)
+    assert sorted(p.name for p in tmp_path.glob("trial_*")) == [f"trial_{n}" for n in range(6)]
+    owners = {t.user_attrs["sweeper"] for t in done}
+    assert len(owners) == 2, owners  # the first process and its worker both ran trials
+    assert "Launching 1 jobs" in (tmp_path / "worker_1.log").read_text()
+    params = [t.params["reward.terms.first_touch.weight"] for t in done]
+    assert len(set(params)) == 6  # the worker's sampler has a seed of its own
+    assert json.loads((tmp_path / "optuna_best.json").read_text())[0]["number"] in range(6)
 
 
 def test_multi_objective_study_in_an_rdb_storage_records_both_metrics(tmp_path):
@@ -163,12 +178,15 @@ def test_multi_objective_study_in_an_rdb_storage_records_both_metrics(tmp_path):
     ("+hydra.sweeper.pruner.options.bogus=1", "hydra.sweeper.pruner.options for none"),
     ("hydra.sweeper.metrics=[objective,env_steps]", "needs one direction each"),
     ("hydra.sweeper.direction=up", "allowed maximize, minimize"),
+    ("hydra.sweeper.workers=0", "workers=0: each must be >= 1"),
+    (["hydra.sweeper.workers=2", "hydra.sweeper.storage='sqlite:///x.db'"], "with SQLite storage"),
     ("hydra.sweeper.colour=red", "colour"),
     ("hydra.sweeper.storage='not a url://x'", "is not a database URL; allowed dialect://"),
     ("hydra.sweeper.storage='sqlite:////nonexistent/dir/s.db'", "cannot connect (unable to open database file)"),
 ])
 def test_bad_sweeper_options_fail_before_any_trial(override, needle, tmp_path):
-    res = run(SWEEP + [override, f"hydra.sweep.dir={tmp_path}"], timeout=120)
+    overrides = override if isinstance(override, list) else [override]
+    res = run(SWEEP + overrides + [f"hydra.sweep.dir={tmp_path}"], timeout=120)
     assert res.returncode != 0
     assert needle in res.stderr, res.stderr[-1500:]
     assert not list(tmp_path.glob("trial_*"))
@@ -219,3 +237,11 @@ def test_each_search_preset_selects_the_sweeper_and_searches_keys_the_config_has
     assert searched.distributions
     for key in searched.distributions:
         assert OmegaConf.select(cfg, key) is not None, key
+
+
+def test_a_failed_worker_is_named_with_its_log(tmp_path):
+    from hydra_plugins.stepwise_optuna_sweeper import workers
+    procs = [subprocess.Popen([sys.executable, "-c", f"raise SystemExit({rc})"]) for rc in (0, 3)]
+    with pytest.raises(ConfigError, match=r"sweeper worker 2 exited with code 3 \(see .*worker_2.log\)") as e:
+        workers.wait(procs, tmp_path)
+    assert "worker 1" not in str(e.value)

@@ -73,6 +73,9 @@ class OptunaSweeper(Sweeper):
         if len(self.directions) > 1 and self.pruner["name"] != "none":
             raise ConfigError("hydra.sweeper.pruner: Optuna prunes single-objective studies only; "
                               "use pruner.name=none with several directions")
+        if self.workers > 1 and str(self.storage or "").startswith("sqlite"):
+            raise ConfigError(f"hydra.sweeper.workers={self.workers} with SQLite storage: SQLite takes one "
+                              "writer at a time; use the default journal file (storage=null) or a server database")
         if min(self.n_trials, self.n_jobs, self.workers) < 1:
             raise ConfigError(f"hydra.sweeper.n_trials={self.n_trials}, n_jobs={self.n_jobs}, "
                               f"workers={self.workers}: each must be >= 1")
