@@ -10,15 +10,18 @@ import contextlib
 import fcntl
 import hashlib
 import tempfile
+import threading
 import time
+import warnings
 from pathlib import Path
-from typing import Any, Dict, Iterator, Optional
+from typing import Any, Dict, Iterator, List, Optional
 
 import numpy as np
 import optuna
 import sqlalchemy.exc
 from optuna.storages import JournalStorage, RDBStorage
 from optuna.storages.journal import JournalFileBackend
+from optuna.trial import TrialState
 
 from envs.config import ConfigError
 
@@ -45,11 +48,15 @@ def is_url(storage: str) -> bool:
     return "://" in storage
 
 
-def open_storage(storage: str) -> optuna.storages.BaseStorage:
+def open_storage(storage: str, heartbeat: Optional[int] = None) -> optuna.storages.BaseStorage:
+    """heartbeat: seconds between the heartbeats the sweeper records for its running trials
+    in an RDB (see heartbeats); a journal file needs none, its sweepers share one machine."""
     if is_url(storage):
         for attempt in range(5):
             try:
-                return RDBStorage(storage)
+                with warnings.catch_warnings():  # heartbeat_interval is "experimental" since Optuna 2.9
+                    warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+                    return RDBStorage(storage, heartbeat_interval=heartbeat)
             except ImportError as e:
                 raise ConfigError(f"storage {storage!r}: its database driver is not installed "
                                   f"({e.__cause__ or e}); for PostgreSQL: pip install 'psycopg[binary]'") from None
@@ -85,6 +92,57 @@ def ask_lock(storage: str) -> Iterator[None]:
             yield
         finally:
             fcntl.flock(f, fcntl.LOCK_UN)
+
+
+@contextlib.contextmanager
+def heartbeats(storage: optuna.storages.BaseStorage, trial_ids: List[int]) -> Iterator[None]:
+    """While a batch runs, record its trials' heartbeats, so that a sweeper on another machine
+    can tell a live trial from one whose machine died (fail_stale_trials)."""
+    interval = storage.get_heartbeat_interval() if isinstance(storage, RDBStorage) else None
+    if interval is None:
+        yield
+        return
+    stop = threading.Event()
+
+    def beat() -> None:
+        while True:
+            for trial_id in trial_ids:
+                storage.record_heartbeat(trial_id)
+            if stop.wait(interval):
+                return
+
+    thread = threading.Thread(target=beat, name="stepwise-heartbeat", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
+
+
+def fail_stale_trials(storage: optuna.storages.BaseStorage, study_id: int) -> List[int]:
+    """Fail, with the reason, RUNNING trials whose heartbeat stopped for over twice its
+    interval (their sweeper's process or machine died); the trial numbers failed."""
+    if not isinstance(storage, RDBStorage) or storage.get_heartbeat_interval() is None:
+        return []
+    failed = []
+    for trial_id in storage._get_stale_trial_ids(study_id):  # BaseHeartbeat's own query
+        try:
+            storage.set_trial_user_attr(trial_id, "fail_reason", "no heartbeat for over "
+                                        f"{2 * storage.get_heartbeat_interval()} s: its sweeper stopped")
+            storage.set_trial_state_values(trial_id, TrialState.FAIL)
+        except optuna.exceptions.UpdateFinishedTrialError:  # another sweeper failed it first
+            continue
+        failed.append(storage.get_trial_number_from_id(trial_id))
+    return failed
+
+
+def ask_trials(study: optuna.Study, distributions: Dict[str, Any], n: int) -> List[optuna.Trial]:
+    """n new trials. Optuna's ask warns when the storage has heartbeats, expecting Study.optimize
+    to record them; the sweeper records them itself (heartbeats)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Heartbeat of storage is supposed to be used with Study.optimize")
+        return [study.ask(distributions) for _ in range(n)]
 
 
 def worker_seed(seed: Optional[int], trials_before: int, worker: int) -> Optional[int]:

@@ -4,6 +4,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import optuna
@@ -13,7 +14,7 @@ from optuna.trial import TrialState
 
 from envs.config import ConfigError
 from sweeps import space
-from sweeps.study import open_storage
+from sweeps.study import fail_stale_trials, heartbeats, open_storage
 from tests.cli import ROOT, TINY_SINGLE, run
 
 SWEEP = ["-m", "hydra/sweeper=optuna", "hydra.sweeper.sampler.name=random", "hydra.sweeper.sampler.seed=1",
@@ -161,6 +162,36 @@ def test_workers_share_one_study_in_one_sweep_dir(tmp_path):
     assert json.loads((tmp_path / "optuna_best.json").read_text())[0]["number"] in range(6)
 
 
+def test_heartbeats_keep_a_running_trial_alive_and_their_end_makes_it_stale(tmp_path):
+    storage = open_storage(f"sqlite:///{tmp_path / 'study.db'}", heartbeat=1)
+    study = optuna.create_study(study_name="s", storage=storage)
+    trial = study.ask()
+    with heartbeats(storage, [trial._trial_id]):
+        time.sleep(3)  # longer than the 2 s a trial may go without a heartbeat
+        assert fail_stale_trials(storage, study._study_id) == []
+    time.sleep(3)
+    assert fail_stale_trials(storage, study._study_id) == [trial.number]
+    (t,) = study.get_trials()
+    assert t.state == TrialState.FAIL and "no heartbeat for over 2 s" in t.user_attrs["fail_reason"]
+
+
+def test_a_resumed_rdb_sweep_fails_a_trial_whose_sweeper_on_another_host_stopped(tmp_path):
+    url = f"sqlite:///{tmp_path / 'study.db'}"
+    storage = open_storage(url, heartbeat=1)
+    study = optuna.create_study(study_name="stepwise", storage=storage, direction="maximize")
+    lost = study.ask()
+    lost.set_user_attr("sweeper", "another-host:1")  # not this host: only its silence shows it is gone
+    storage.record_heartbeat(lost._trial_id)
+    time.sleep(2.5)
+    res = run(SWEEP + ["hydra.sweeper.n_trials=2", "hydra.sweeper.heartbeat=1", f"hydra.sweeper.storage='{url}'",
+                       f"hydra.sweep.dir={tmp_path}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    done = trials(url)
+    assert [t.state for t in done] == [TrialState.FAIL, TrialState.COMPLETE]
+    assert "its sweeper stopped" in done[0].user_attrs["fail_reason"]
+    assert "Warning" not in res.stderr  # Optuna's warnings about heartbeats outside optimize are silenced
+
+
 def test_multi_objective_study_in_an_rdb_storage_records_both_metrics(tmp_path):
     url = f"sqlite:///{tmp_path / 'study.db'}"
     res = run(SWEEP + ["hydra.sweeper.n_trials=1", "hydra.sweeper.direction=[maximize,minimize]",
@@ -178,7 +209,7 @@ def test_multi_objective_study_in_an_rdb_storage_records_both_metrics(tmp_path):
     ("+hydra.sweeper.pruner.options.bogus=1", "hydra.sweeper.pruner.options for none"),
     ("hydra.sweeper.metrics=[objective,env_steps]", "needs one direction each"),
     ("hydra.sweeper.direction=up", "allowed maximize, minimize"),
-    ("hydra.sweeper.workers=0", "workers=0: each must be >= 1"),
+    ("hydra.sweeper.workers=0", "workers=0, heartbeat=60: each must be >= 1"),
     (["hydra.sweeper.workers=2", "hydra.sweeper.storage='sqlite:///x.db'"], "with SQLite storage"),
     ("hydra.sweeper.colour=red", "colour"),
     ("hydra.sweeper.storage='not a url://x'", "is not a database URL; allowed dialect://"),

@@ -23,6 +23,7 @@ class OptunaSweeperConf:
     _target_: str = "hydra_plugins.stepwise_optuna_sweeper.optuna_sweeper.OptunaSweeper"
     study_name: str = "stepwise"
     storage: Optional[str] = None  # null: <sweep dir>/optuna.journal; a file path; or an RDB URL
+    heartbeat: int = 60  # RDB only: seconds between running trials' heartbeats; silent for 2x this = failed
     direction: Any = "maximize"  # or a list, one per metric, for a multi-objective study
     metrics: List[str] = field(default_factory=lambda: ["objective"])  # summary.json keys
     n_trials: int = 20  # trials in the study in all, counting earlier sweeps and other processes

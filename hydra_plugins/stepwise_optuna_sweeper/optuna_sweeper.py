@@ -25,7 +25,8 @@ from optuna.trial import TrialState
 
 from envs.config import ConfigError
 from sweeps import space as search_space
-from sweeps.study import PRUNER_ATTR, ask_lock, is_url, make_pruner, make_sampler, open_storage, worker_seed
+from sweeps.study import (PRUNER_ATTR, ask_lock, ask_trials, fail_stale_trials, heartbeats, is_url, make_pruner, make_sampler,
+                          open_storage, worker_seed)
 
 from . import workers as sweep_workers
 
@@ -42,8 +43,9 @@ def _quote(value: str) -> str:
 
 
 class OptunaSweeper(Sweeper):
-    def __init__(self, study_name, storage, direction, metrics, n_trials, n_jobs, workers, sampler, pruner, params):
-        self.study_name, self.storage = study_name, storage
+    def __init__(self, study_name, storage, heartbeat, direction, metrics, n_trials, n_jobs, workers, sampler,
+                 pruner, params):
+        self.study_name, self.storage, self.heartbeat = study_name, storage, heartbeat
         self.directions = list(direction) if isinstance(direction, (list, tuple)) or OmegaConf.is_list(direction) \
             else [direction]
         self.metrics = list(metrics)
@@ -76,9 +78,9 @@ class OptunaSweeper(Sweeper):
         if self.workers > 1 and str(self.storage or "").startswith("sqlite"):
             raise ConfigError(f"hydra.sweeper.workers={self.workers} with SQLite storage: SQLite takes one "
                               "writer at a time; use the default journal file (storage=null) or a server database")
-        if min(self.n_trials, self.n_jobs, self.workers) < 1:
+        if min(self.n_trials, self.n_jobs, self.workers, self.heartbeat) < 1:
             raise ConfigError(f"hydra.sweeper.n_trials={self.n_trials}, n_jobs={self.n_jobs}, "
-                              f"workers={self.workers}: each must be >= 1")
+                              f"workers={self.workers}, heartbeat={self.heartbeat}: each must be >= 1")
 
     def sweep(self, arguments: List[str]) -> Any:
         try:
@@ -105,7 +107,7 @@ class OptunaSweeper(Sweeper):
         storage_spec = self.storage or str(sweep_dir / "optuna.journal")
         if not is_url(storage_spec):
             storage_spec = str(Path(storage_spec).resolve())
-        storage = open_storage(storage_spec)
+        storage = open_storage(storage_spec, heartbeat=self.heartbeat)
         study = optuna.create_study(storage=storage, study_name=self.study_name,
                                     sampler=sampler, directions=self.directions, load_if_exists=True)
         if [d.name.lower() for d in study.directions] != self.directions:
@@ -126,7 +128,7 @@ class OptunaSweeper(Sweeper):
             procs = sweep_workers.start(self.workers, sweep_dir, [f"hydra.sweep.dir={_quote(str(sweep_dir))}",
                                                                   f"hydra.sweeper.storage={_quote(storage_spec)}"])
         try:
-            returns = self._run_trials(study, space, grid, storage_spec, n_trials)
+            returns = self._run_trials(study, storage, space, storage_spec, n_trials)
         except BaseException:
             sweep_workers.stop(procs)
             raise
@@ -135,12 +137,14 @@ class OptunaSweeper(Sweeper):
             self._log_best(study, sweep_dir)
         return returns
 
-    def _run_trials(self, study, space, grid, storage_spec: str, n_trials: int) -> List[Any]:
-        returns = []
+    def _run_trials(self, study, storage, space, storage_spec: str, n_trials: int) -> List[Any]:
+        returns, study_id = [], storage.get_study_id_from_name(study.study_name)
         while True:
+            for n in fail_stale_trials(storage, study_id):
+                log.info(f"trial {n}: no heartbeat, its sweeper stopped; marked failed")
             with ask_lock(storage_spec):  # count and ask as one step among this machine's sweepers
                 remaining = n_trials - len(study.get_trials(deepcopy=False))  # every state, other processes' too
-                trials = [study.ask(space.distributions) for _ in range(min(self.n_jobs, max(remaining, 0)))]
+                trials = ask_trials(study, space.distributions, min(self.n_jobs, max(remaining, 0)))
             if not trials:
                 break
             batch = []
@@ -156,7 +160,8 @@ class OptunaSweeper(Sweeper):
                     t.set_user_attr("fail_reason", str(e))
                     study.tell(t, state=TrialState.FAIL)
                 raise
-            results = self.launcher.launch(batch, initial_job_idx=self.job_idx)
+            with heartbeats(storage, [t._trial_id for t in trials]):
+                results = self.launcher.launch(batch, initial_job_idx=self.job_idx)
             self.job_idx += len(batch)
             for t, r in zip(trials, results):
                 self._tell(study, t, r)
@@ -188,8 +193,8 @@ class OptunaSweeper(Sweeper):
         log.warning(f"trial {trial.number} failed ({reason}); the sweep goes on")
 
     def _fail_orphans(self, study, storage) -> None:
-        """Running trials left by a dead sweeper process on this host are failed, so a resumed
-        sweep reruns their budget instead of counting them forever."""
+        """Running trials left by a dead sweeper process on this host are failed with the reason
+        at once, not left RUNNING (an RDB's heartbeats catch those of other hosts, later)."""
         host, study_id = socket.gethostname(), storage.get_study_id_from_name(study.study_name)
         for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
             owner = str(t.user_attrs.get(SWEEPER_ATTR, ""))
