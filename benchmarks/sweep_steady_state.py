@@ -8,7 +8,8 @@ over range(a, b, step), tiny episodes), two at a time on this machine:
   steady: hydra.sweeper.workers=2 (basic launcher, each worker starts a trial when its last ends)
 Prints each sweep's wall time, the trials' summed training time (summary.json wall_seconds),
 the slot utilisation (summed training time / (2 x wall time); start-up of processes and
-jobs counts as idle) and the ratio of wall times. The grid sampler gives both sweeps the same set of trials.
+jobs counts as idle) and the ratio of wall times. The grid sampler gives both sweeps the
+same set of trials, in different orders.
 """
 from __future__ import annotations
 

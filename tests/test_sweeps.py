@@ -14,7 +14,8 @@ from optuna.trial import TrialState
 
 from envs.config import ConfigError
 from sweeps import space
-from sweeps.study import fail_stale_trials, heartbeats, open_storage
+from sweeps.shared_study import fail_stale_trials, heartbeats
+from sweeps.study import open_storage
 from tests.cli import ROOT, TINY_SINGLE, run
 
 SWEEP = ["-m", "hydra/sweeper=optuna", "hydra.sweeper.sampler.name=random", "hydra.sweeper.sampler.seed=1",

@@ -25,8 +25,8 @@ from optuna.trial import TrialState
 
 from envs.config import ConfigError
 from sweeps import space as search_space
-from sweeps.study import (PRUNER_ATTR, ask_lock, ask_trials, fail_stale_trials, heartbeats, is_url, make_pruner, make_sampler,
-                          open_storage, worker_seed)
+from sweeps.shared_study import ask_lock, ask_trials, fail_stale_trials, heartbeats, worker_seed
+from sweeps.study import PRUNER_ATTR, is_url, make_pruner, make_sampler, open_storage
 
 from . import workers as sweep_workers
 
