@@ -5,6 +5,7 @@ from one whose machine died), and a sampler seed of each process's own.
 from __future__ import annotations
 
 import contextlib
+import logging
 import fcntl
 import hashlib
 import tempfile
@@ -19,6 +20,8 @@ from optuna.storages import RDBStorage
 from optuna.trial import TrialState
 
 from sweeps.study import is_url
+
+log = logging.getLogger(__name__)
 
 
 @contextlib.contextmanager
@@ -50,8 +53,11 @@ def heartbeats(storage: optuna.storages.BaseStorage, trial_ids: List[int]) -> It
 
     def beat() -> None:
         while True:
-            for trial_id in trial_ids:
-                storage.record_heartbeat(trial_id)
+            try:
+                for trial_id in trial_ids:
+                    storage.record_heartbeat(trial_id)
+            except Exception as e:  # a database blip must not end the beats for good
+                log.warning(f"heartbeat not recorded ({type(e).__name__}: {e}); retrying in {interval} s")
             if stop.wait(interval):
                 return
 

@@ -277,3 +277,17 @@ def test_a_failed_worker_is_named_with_its_log(tmp_path):
     with pytest.raises(ConfigError, match=r"sweeper worker 2 exited with code 3 \(see .*worker_2.log\)") as e:
         workers.wait(procs, tmp_path)
     assert "worker 1" not in str(e.value)
+
+
+def test_a_trial_another_sweeper_failed_while_it_ran_is_not_told_again(tmp_path, caplog):
+    from hydra.core.utils import JobReturn, JobStatus
+    from hydra_plugins.stepwise_optuna_sweeper.optuna_sweeper import OptunaSweeper
+    sweeper = OptunaSweeper(study_name="s", storage=None, heartbeat=60, direction="maximize", metrics=["objective"],
+                            n_trials=1, n_jobs=1, workers=1, sampler={"name": "random"}, pruner={"name": "none"},
+                            params={})
+    study = optuna.create_study(study_name="s", storage=open_storage(str(tmp_path / "s.journal")))
+    trial = study.ask()
+    study.tell(trial.number, state=TrialState.FAIL)  # as fail_stale_trials in another sweeper does
+    sweeper._tell(study, trial, JobReturn(status=JobStatus.COMPLETED, _return_value=0.5))
+    (t,) = study.get_trials()
+    assert t.state == TrialState.FAIL and "marked FAIL by another sweeper" in caplog.text

@@ -176,6 +176,11 @@ class OptunaSweeper(Sweeper):
         return [float("nan") if summary.get(m) is None else float(summary[m]) for m in self.metrics]
 
     def _tell(self, study, trial, r) -> None:
+        state = study._storage.get_trial(trial._trial_id).state
+        if state.is_finished():  # another sweeper failed it while it ran: its heartbeats did not get through
+            log.warning(f"trial {trial.number} was marked {state.name} by another sweeper while it ran; "
+                        "its result stays in its run directory only")
+            return
         if r.status == JobStatus.COMPLETED:
             values = self._values(r)
             if all(math.isfinite(v) for v in values):
