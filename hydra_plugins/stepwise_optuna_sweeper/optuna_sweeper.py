@@ -132,9 +132,11 @@ class OptunaSweeper(Sweeper):
         except BaseException:
             sweep_workers.stop(procs)
             raise
-        sweep_workers.wait(procs, sweep_dir)
-        if worker == 0:
-            self._log_best(study, sweep_dir)
+        try:
+            sweep_workers.wait(procs, sweep_dir)
+        finally:  # a failed worker still leaves the study's best so far on record
+            if worker == 0:
+                self._log_best(study, sweep_dir)
         return returns
 
     def _run_trials(self, study, storage, space, storage_spec: str, n_trials: int) -> List[Any]:

@@ -4,7 +4,7 @@ Hydra's launcher API returns only when a whole batch has ended, so one sweeper w
 waits for its slower trial before starting the next pair. N sweeper processes with n_jobs=1
 each start their next trial as soon as their own ends. The first process (this one) starts
 the other N-1 as copies of its own command line, pinned to its sweep dir and storage, and
-waits for them at the end. Each copy writes its output to <sweep dir>/worker_<k>.log.
+waits for them at the end. Each copy appends its output to <sweep dir>/worker_<k>.log.
 """
 from __future__ import annotations
 
@@ -37,7 +37,7 @@ def start(n: int, sweep_dir: Path, pinned: List[str]) -> List[subprocess.Popen]:
     args = [a for a in sys.argv[1:] if not _PINNED.match(a)] + pinned + ["hydra.sweeper.workers=1"]
     procs = []
     for k in range(1, n):
-        out = open(sweep_dir / f"worker_{k}.log", "w")
+        out = open(sweep_dir / f"worker_{k}.log", "a")  # a resumed sweep appends
         procs.append(subprocess.Popen([sys.executable, str(script), *args], stdout=out, stderr=subprocess.STDOUT,
                                       env={**os.environ, WORKER_ENV: str(k)}))
         out.close()  # the child holds its own copy
