@@ -1,11 +1,13 @@
 """What several sweeper processes on one study need: a machine-wide lock around counting and
-asking trials, heartbeats for running trials in an RDB (so a sweeper can tell a live trial
-from one whose machine died), and a sampler seed of each process's own.
+asking trials, failing the trials of sweepers that died (a dead pid on this host; in an RDB,
+stopped heartbeats from any host), and a sampler seed of each process's own.
 """
 from __future__ import annotations
 
 import contextlib
 import logging
+import os
+import socket
 import fcntl
 import hashlib
 import tempfile
@@ -22,6 +24,11 @@ from optuna.trial import TrialState
 from sweeps.study import is_url
 
 log = logging.getLogger(__name__)
+SWEEPER_ATTR = "sweeper"  # trial user attr host:pid, to find trials whose sweeper died
+
+
+def sweeper_id() -> str:
+    return f"{socket.gethostname()}:{os.getpid()}"
 
 
 @contextlib.contextmanager
@@ -70,21 +77,47 @@ def heartbeats(storage: optuna.storages.BaseStorage, trial_ids: List[int]) -> It
         thread.join()
 
 
+def _fail(storage: optuna.storages.BaseStorage, trial_id: int, reason: str) -> bool:
+    """Mark another process's RUNNING trial FAIL with its reason; False if it had already ended."""
+    try:
+        storage.set_trial_user_attr(trial_id, "fail_reason", reason)
+        storage.set_trial_state_values(trial_id, TrialState.FAIL)
+    except optuna.exceptions.UpdateFinishedTrialError:  # another sweeper failed it first
+        return False
+    return True
+
+
 def fail_stale_trials(storage: optuna.storages.BaseStorage, study_id: int) -> List[int]:
     """Fail, with the reason, RUNNING trials whose heartbeat stopped for over twice its
     interval (their sweeper's process or machine died); the trial numbers failed."""
     if not isinstance(storage, RDBStorage) or storage.get_heartbeat_interval() is None:
         return []
-    failed = []
-    for trial_id in storage._get_stale_trial_ids(study_id):  # BaseHeartbeat's own query
-        try:
-            storage.set_trial_user_attr(trial_id, "fail_reason", "no heartbeat for over "
-                                        f"{2 * storage.get_heartbeat_interval()} s: its sweeper stopped")
-            storage.set_trial_state_values(trial_id, TrialState.FAIL)
-        except optuna.exceptions.UpdateFinishedTrialError:  # another sweeper failed it first
-            continue
-        failed.append(storage.get_trial_number_from_id(trial_id))
+    reason = f"no heartbeat for over {2 * storage.get_heartbeat_interval()} s: its sweeper stopped"
+    return [storage.get_trial_number_from_id(trial_id)
+            for trial_id in storage._get_stale_trial_ids(study_id)  # BaseHeartbeat's own query
+            if _fail(storage, trial_id, reason)]
+
+
+def fail_orphans(storage: optuna.storages.BaseStorage, study_id: int) -> List[int]:
+    """Fail, with the reason, RUNNING trials whose sweeper process on this host no longer
+    exists: at once, where heartbeats (RDB only) would take 2 intervals; the numbers failed."""
+    host, failed = socket.gethostname(), []
+    for t in storage.get_all_trials(study_id, deepcopy=False, states=(TrialState.RUNNING,)):
+        name, _, pid = str(t.user_attrs.get(SWEEPER_ATTR, "")).partition(":")
+        if name == host and pid.isdigit() and not _alive(int(pid)) \
+                and _fail(storage, t._trial_id, f"its sweeper (pid {pid}) is gone"):
+            failed.append(t.number)
     return failed
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
 
 
 def ask_trials(study: optuna.Study, distributions: Dict[str, Any], n: int) -> List[optuna.Trial]:

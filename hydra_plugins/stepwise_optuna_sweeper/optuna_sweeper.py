@@ -11,8 +11,6 @@ from __future__ import annotations
 import json
 import logging
 import math
-import os
-import socket
 from pathlib import Path
 from typing import Any, List
 
@@ -25,7 +23,8 @@ from optuna.trial import TrialState
 
 from envs.config import ConfigError
 from sweeps import space as search_space
-from sweeps.shared_study import ask_lock, ask_trials, fail_stale_trials, heartbeats, worker_seed
+from sweeps.shared_study import (SWEEPER_ATTR, ask_lock, ask_trials, fail_orphans, fail_stale_trials, heartbeats,
+                                 sweeper_id, worker_seed)
 from sweeps.study import PRUNER_ATTR, is_url, make_pruner, make_sampler, open_storage
 
 from . import workers as sweep_workers
@@ -33,7 +32,6 @@ from . import workers as sweep_workers
 log = logging.getLogger(__name__)
 METRICS = ("objective", "final_success_rate", "last_eval_success_rate", "episodes", "env_steps",
            "wall_seconds")
-SWEEPER_ATTR = "sweeper"  # trial user attr host:pid, to find trials whose sweeper died
 
 
 def _quote(value: str) -> str:
@@ -119,7 +117,8 @@ class OptunaSweeper(Sweeper):
             study.sampler = make_sampler(self.sampler["name"], self.sampler.get("options") or {}, own_seed,
                                          grid=grid)
         study.set_user_attr(PRUNER_ATTR, self.pruner)
-        self._fail_orphans(study, storage)
+        for n in fail_orphans(storage, study._study_id):
+            log.info(f"trial {n}: its sweeper process is gone; marked failed")
         n_trials = self.n_trials if grid is None else min(self.n_trials, math.prod(len(v) for v in grid.values()))
         log.info(f"Optuna study {self.study_name!r} in {storage_spec}: {len(study.trials)} trials so far, "
                  f"{n_trials} in all; sampler {self.sampler['name']}, pruner {self.pruner['name']}")
@@ -140,9 +139,9 @@ class OptunaSweeper(Sweeper):
         return returns
 
     def _run_trials(self, study, storage, space, storage_spec: str, n_trials: int) -> List[Any]:
-        returns, study_id = [], storage.get_study_id_from_name(study.study_name)
+        returns = []
         while True:
-            for n in fail_stale_trials(storage, study_id):
+            for n in fail_stale_trials(storage, study._study_id):
                 log.info(f"trial {n}: no heartbeat, its sweeper stopped; marked failed")
             with ask_lock(storage_spec):  # count and ask as one step among this machine's sweepers
                 remaining = n_trials - len(study.get_trials(deepcopy=False))  # every state, other processes' too
@@ -151,7 +150,7 @@ class OptunaSweeper(Sweeper):
                 break
             batch = []
             for t in trials:
-                t.set_user_attr(SWEEPER_ATTR, f"{socket.gethostname()}:{os.getpid()}")
+                t.set_user_attr(SWEEPER_ATTR, sweeper_id())
                 batch.append(space.overrides(t.params) + [
                     f"trial.study={_quote(self.study_name)}", f"trial.storage={_quote(storage_spec)}",
                     f"trial.number={t.number}", f"hydra.sweep.subdir=trial_{t.number}"])
@@ -199,20 +198,6 @@ class OptunaSweeper(Sweeper):
         study.tell(trial, state=TrialState.FAIL)
         log.warning(f"trial {trial.number} failed ({reason}); the sweep goes on")
 
-    def _fail_orphans(self, study, storage) -> None:
-        """Running trials left by a dead sweeper process on this host are failed with the reason
-        at once, not left RUNNING (an RDB's heartbeats catch those of other hosts, later)."""
-        host, study_id = socket.gethostname(), storage.get_study_id_from_name(study.study_name)
-        for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
-            owner = str(t.user_attrs.get(SWEEPER_ATTR, ""))
-            name, _, pid = owner.partition(":")
-            if name != host or not pid.isdigit() or _alive(int(pid)):
-                continue
-            trial_id = storage.get_trial_id_from_study_id_trial_number(study_id, t.number)
-            storage.set_trial_user_attr(trial_id, "fail_reason", f"its sweeper (pid {pid}) is gone")
-            study.tell(t.number, state=TrialState.FAIL)
-            log.info(f"trial {t.number}: its sweeper process {pid} is gone; marked failed")
-
     def _log_best(self, study, sweep_dir: Path) -> None:
         done = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
         if not done:
@@ -225,12 +210,3 @@ class OptunaSweeper(Sweeper):
         for b in out:
             log.info(f"best trial {b['number']}: values {b['values']} params {b['params']} ({b['run_dir']})")
 
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
