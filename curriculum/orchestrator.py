@@ -230,15 +230,16 @@ class Orchestrator:
             done |= ev.done
         env.close()
         final = si == len(self.stages) - 1
+        rate = float(success.mean())
         st["evals"] += 1
-        st["last_eval"] = float(success.mean())
+        st["last_eval"] = rate
         self.evals.write({"eval": k, "episode": st["episodes"], "stage": si, "stage_name": name,
                           "final_stage_episode": stage_episodes if final else 0, "env_steps": st["env_steps"],
-                          "success_rate": float(success.mean()), "mean_return": float(ret.mean()),
+                          "success_rate": rate, "mean_return": float(ret.mean()),
                           "mean_length": float(length.mean())})
         self.evals.flush()
         if self.report is not None:  # at the scheduled point k * eval.every, the same steps in every trial
-            self.report(cfg.eval.every * (st["episodes"] // cfg.eval.every), float(success.mean()))
+            self.report(cfg.eval.every * (st["episodes"] // cfg.eval.every), rate)
 
     def _checkpoint(self, env, obs, acc, promo) -> None:
         """Everything the loop needs to go on exactly; env None at a stage boundary. Composer

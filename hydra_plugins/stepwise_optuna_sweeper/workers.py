@@ -24,6 +24,10 @@ WORKER_ENV = "STEPWISE_SWEEP_WORKER"  # set in a copy to its index (1..N-1); uns
 _PINNED = re.compile(r"^[+~]*hydra\.(sweep\.dir|sweeper\.storage|sweeper\.workers)=")
 
 
+def log_path(sweep_dir: Path, k: int) -> Path:
+    return sweep_dir / f"worker_{k}.log"
+
+
 def worker_index() -> int:
     return int(os.environ.get(WORKER_ENV, "0"))
 
@@ -37,11 +41,11 @@ def start(n: int, sweep_dir: Path, pinned: List[str]) -> List[subprocess.Popen]:
     args = [a for a in sys.argv[1:] if not _PINNED.match(a)] + pinned + ["hydra.sweeper.workers=1"]
     procs = []
     for k in range(1, n):
-        out = open(sweep_dir / f"worker_{k}.log", "a")  # a resumed sweep appends
+        out = open(log_path(sweep_dir, k), "a")  # a resumed sweep appends
         procs.append(subprocess.Popen([sys.executable, str(script), *args], stdout=out, stderr=subprocess.STDOUT,
                                       env={**os.environ, WORKER_ENV: str(k)}))
         out.close()  # the child holds its own copy
-        log.info(f"sweeper worker {k} started (pid {procs[-1].pid}, log {sweep_dir / f'worker_{k}.log'})")
+        log.info(f"sweeper worker {k} started (pid {procs[-1].pid}, log {log_path(sweep_dir, k)})")
     return procs
 
 
@@ -58,5 +62,5 @@ def wait(procs: List[subprocess.Popen], sweep_dir: Path) -> None:
     failed = [(k, p.wait()) for k, p in enumerate(procs, start=1)]
     failed = [(k, rc) for k, rc in failed if rc != 0]
     if failed:
-        raise ConfigError("; ".join(f"sweeper worker {k} exited with code {rc} (see {sweep_dir / f'worker_{k}.log'})"
+        raise ConfigError("; ".join(f"sweeper worker {k} exited with code {rc} (see {log_path(sweep_dir, k)})"
                                     for k, rc in failed))
