@@ -1,4 +1,6 @@
-"""Learners. The paper's: REINFORCE with a state-value baseline (agents/reinforce.py)."""
-from agents.reinforce import AgentConfig, Reinforce, validate_agent
+"""Learners behind one seam (agents/base.py), found by name: `agent=reinforce` (the
+paper's REINFORCE with a baseline) or `agent=ppo` (PPO / MAPPO)."""
+from agents.base import AGENTS, Agent, Transition, agent_config, make_agent, register
+from agents import ppo, reinforce  # noqa: F401  (importing registers them)
 
-__all__ = ["AgentConfig", "Reinforce", "validate_agent"]
+__all__ = ["AGENTS", "Agent", "Transition", "agent_config", "make_agent", "register"]

@@ -2,9 +2,9 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Any, Dict, Optional
 
-from agents.reinforce import AgentConfig, validate_agent
+from agents import agent_config
 from curriculum.stages import CurriculumConfig, validate_curriculum
 from envs.config import ConfigError, EnvConfig, SimConfig, validate_env, validate_sim
 from rewards import RewardConfig
@@ -32,7 +32,8 @@ class ExperimentConfig:
     env: EnvConfig = field(default_factory=EnvConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
-    agent: AgentConfig = field(default_factory=AgentConfig)
+    # untyped here: each agent's own schema (agents/) checks it, so agent=ppo has PPO's keys
+    agent: Dict[str, Any] = field(default_factory=lambda: {"name": "reinforce"})
     sim: SimConfig = field(default_factory=SimConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
     trial: TrialConfig = field(default_factory=TrialConfig)
@@ -46,7 +47,7 @@ class ExperimentConfig:
 def validate(cfg: ExperimentConfig) -> ExperimentConfig:
     validate_env(cfg.env)
     validate_sim(cfg.sim)
-    validate_agent(cfg.agent)
+    agent_config(cfg.agent)
     validate_curriculum(cfg.curriculum, cfg.env)
     if cfg.objective not in OBJECTIVES:
         raise ConfigError(f"objective={cfg.objective!r}: allowed {', '.join(OBJECTIVES)}")

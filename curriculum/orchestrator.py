@@ -2,9 +2,9 @@
 
 One training episode is one environment's episode from reset to its end; N
 environments run at once, and every finished episode is a metrics row and is
-learned from (see agents/reinforce.py). When a stage's criterion fires, the
-episodes still running in the other environments are discarded, and the next
-stage starts fresh environments with the same weights.
+handed to the agent (agents/base.py), which learns when it decides to. When a
+stage's criterion fires, the episodes still running in the other environments
+are discarded, and the next stage starts fresh environments with the same weights.
 """
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from typing import Callable, Optional
 import numpy as np
 import torch
 
-from agents.reinforce import Reinforce
+from agents import Transition, make_agent
 from curriculum.experiment import ExperimentConfig
 from curriculum.promotion import Promotion
 from curriculum.run_dir import CsvLog, RunDirError, save_checkpoint, write_json
@@ -25,7 +25,7 @@ from curriculum.stages import stage_env
 from envs import layout, make_vec_env
 from rewards import Reward, RewardConfig
 
-CHECKPOINT_FORMAT = 1
+CHECKPOINT_FORMAT = 2  # 2: agents behind agents/base.py
 EVAL_COLUMNS = ["eval", "episode", "stage", "stage_name", "final_stage_episode", "env_steps",
                 "success_rate", "mean_return", "mean_length"]
 
@@ -80,13 +80,17 @@ class Orchestrator:
         self.columns = (["episode", "stage", "stage_name", "stage_episode", "env_steps", "length",
                          "success", "return", "extrinsic", "shaping"] + [f"r_{t}" for t in self.terms]
                         + ["touched_0", "touched_1", "goal", "own_goal", "ball_out", "timeout", "wall_seconds"])
-        torch.set_num_threads(cfg.sim.nthread)  # parallel jobs each get their share of the cores
+        torch.set_num_threads(cfg.sim.torch_threads)  # MuJoCo's threads need the other cores
         obs_dim = layout.obs_dim(cfg.env.max_defenders)
-        self.agent = Reinforce(cfg.agent, obs_dim, cfg.sim.num_envs, seed=cfg.seed)
-        self.state = dict(stage=0, episodes=0, env_steps=0, evals=0, wall=0.0, stage_log=[],
+        self.agent = make_agent(cfg.agent, obs_dim, cfg.sim.num_envs, seed=cfg.seed)
+        self.agent.update_threads = cfg.sim.nthread
+        self.state = dict(stage=0, episodes=0, env_steps=0, evals=0, updates=0, wall=0.0, stage_log=[],
                           last_eval=None, final_window=[])
         self.resume_point = None  # a mid-stage checkpoint, consumed by the first _run_stage
         if checkpoint is not None:  # from curriculum.run_dir.load_checkpoint
+            if checkpoint.get("format") != CHECKPOINT_FORMAT:
+                raise RunDirError(f"resume={self.run_dir}: the checkpoint has format "
+                                  f"{checkpoint.get('format')}, this version reads {CHECKPOINT_FORMAT}")
             self.agent.load_state_dict(checkpoint["agent"])
             self.state = checkpoint["progress"]
             if checkpoint["mid_stage"]:
@@ -97,6 +101,9 @@ class Orchestrator:
         # rows the checkpoint accounts for are kept; later ones are replayed (0 on a fresh run)
         self.metrics = CsvLog(self.run_dir / "metrics.csv", self.columns, keep_rows=self.state["episodes"])
         self.evals = CsvLog(self.run_dir / "eval.csv", EVAL_COLUMNS, keep_rows=self.state["evals"])
+        self.updates = CsvLog(self.run_dir / "updates.csv", ["update", "episode", "env_steps",
+                                                             *self.agent.stats_keys],
+                              keep_rows=self.state["updates"])
         self.planned = sum(s.episodes if s.episodes is not None else s.max_episodes for _, s in self.stages)
         self.progress = Progress(cfg.progress, self.planned)
 
@@ -112,8 +119,8 @@ class Orchestrator:
         except TrainingError as e:
             status, reason = "failed", str(e)
         finally:
-            self.metrics.close()
-            self.evals.close()
+            for log in (self.metrics, self.evals, self.updates):
+                log.close()
         summary = self._summary(status)
         if reason:
             summary["reason"] = reason
@@ -132,35 +139,35 @@ class Orchestrator:
         if self.resume_point is not None:
             ck, self.resume_point = self.resume_point, None
             env.load_state_dict(ck["env"])
-            obs, acc = ck["obs"], ck["acc"]
+            obs, acc, length = ck["obs"], ck["acc"], ck["length"]
             promo.load_state_dict(ck["promotion"])
         else:
             obs = env.reset()
-            self.agent.resize(n, self.stage_envs[si].max_steps)
-            if si > 0 and cfg.curriculum.reset_optimizer:
-                self.agent.reset_optimizers()
+            self.agent.start_stage(n, self.stage_envs[si].max_steps,
+                                   reset_optimizer=si > 0 and cfg.curriculum.reset_optimizer)
             acc = np.zeros((n, len(reward.names)))
+            length = np.zeros(n, int)  # control steps of each environment's running episode
             st.setdefault("stage_start", {})[name] = st["episodes"] + 1
             self.progress.message(f"stage {si} '{name}': env {dict(stage.env)}")
         rate_t0, rate_steps = time.time(), 0
         next_checkpoint = (st["episodes"] // cfg.checkpoint_every + 1) * cfg.checkpoint_every
         promoted = None
         while promoted is None:
-            self.agent.observe(obs)
-            actions, u = self.agent.act(obs)
-            next_obs, ev = env.step(actions)
+            actions = self.agent.act(obs)
+            next_obs, ev, final_obs = env.step(actions)
             per_term = reward(ev)
-            self.agent.record(obs, u, per_term.sum(1))
+            st["env_steps"] += n
+            stats = self.agent.step(Transition(obs, actions, per_term.sum(1), ev.terminated,
+                                               ev.timeout, final_obs))
             acc += per_term
             obs = next_obs
-            st["env_steps"] += n
             rate_steps += n
+            length += 1
             eval_due = False
             for i in np.flatnonzero(ev.done):
-                length = self.agent.finish(i)
                 st["episodes"] += 1
-                self._write_row(si, name, promo.count + 1, ev, i, acc[i], reward, length)
-                acc[i] = 0.0
+                self._write_row(si, name, promo.count + 1, ev, i, acc[i], reward, int(length[i]))
+                acc[i], length[i] = 0.0, 0
                 promoted = promo.add(bool(ev.success[i]))
                 if si == len(self.stages) - 1:
                     st["final_window"] = (st["final_window"] + [bool(ev.success[i])])[-stage.window:]
@@ -168,8 +175,9 @@ class Orchestrator:
                     eval_due = True
                 if promoted:
                     break
-            if self.agent.ready() or (promoted and self.agent.pending):
-                self._update()
+            self._check(stats)  # after the rows, so an update's row counts this step's episodes
+            if promoted:
+                self._check(self.agent.end_stage())
             if eval_due:
                 self._evaluate(si, name, promo.count)
             if promoted:
@@ -180,9 +188,9 @@ class Orchestrator:
                 st["stage"] = si + 1
                 self.progress.message(f"stage '{name}' ended after {promo.count} episodes: rule "
                                       f"'{promoted}' (success {promo.success_rate():.1%} over the window)")
-                self._checkpoint(None, None, None, None)
+                self._checkpoint(None, None, None, None, None)
             elif st["episodes"] >= next_checkpoint:
-                self._checkpoint(env, obs, acc, promo)
+                self._checkpoint(env, obs, acc, length, promo)
                 next_checkpoint += cfg.checkpoint_every
             self.progress.update(name, st["episodes"], promo.success_rate(),
                                  rate_steps / max(time.time() - rate_t0, 1e-9), self.t0)
@@ -202,11 +210,18 @@ class Orchestrator:
             row[f"r_{t}"] = float(per_term.get(t, 0.0))
         self.metrics.write(row)
 
-    def _update(self) -> None:
-        stats = self.agent.update()
-        if not (np.isfinite(stats["policy_loss"]) and np.isfinite(stats["value_loss"]) and self.agent.finite()):
-            raise TrainingError(f"NaN in the learner at episode {self.state['episodes']} "
-                                f"(policy loss {stats['policy_loss']}, value loss {stats['value_loss']}); "
+    def _check(self, stats) -> None:
+        """After an update (stats not None): log it; stop on a non-finite loss or parameter."""
+        if stats is None:
+            return
+        st = self.state
+        st["updates"] += 1
+        self.updates.write({"update": st["updates"], "episode": st["episodes"], "env_steps": st["env_steps"],
+                            **stats})
+        bad = {k: v for k, v in stats.items() if k.endswith("loss") and not np.isfinite(v)}
+        if bad or not self.agent.finite():
+            losses = ", ".join(f"{k} {v}" for k, v in stats.items() if k.endswith("loss"))
+            raise TrainingError(f"NaN in the learner at episode {self.state['episodes']} ({losses}); "
                                 f"the last good checkpoint is {self.run_dir / 'checkpoints/last.pt'}")
 
     def _evaluate(self, si: int, name: str, stage_episodes: int) -> None:
@@ -221,8 +236,8 @@ class Orchestrator:
         done = np.zeros(env.num_envs, bool)
         success, ret, length = np.zeros_like(done), np.zeros(env.num_envs), np.zeros(env.num_envs)
         while not done.all():
-            actions, _ = self.agent.act(obs, greedy=cfg.eval.greedy, rng=rng)
-            obs, ev = env.step(actions)
+            actions = self.agent.policy(obs, greedy=cfg.eval.greedy, rng=rng)
+            obs, ev, _ = env.step(actions)
             live = ~done
             ret[live] += reward(ev).sum(1)[live]
             length[live] += 1
@@ -241,16 +256,16 @@ class Orchestrator:
         if self.report is not None:  # at the scheduled point k * eval.every, the same steps in every trial
             self.report(cfg.eval.every * (st["episodes"] // cfg.eval.every), rate)
 
-    def _checkpoint(self, env, obs, acc, promo) -> None:
+    def _checkpoint(self, env, obs, acc, length, promo) -> None:
         """Everything the loop needs to go on exactly; env None at a stage boundary. Composer
         environments cannot be saved, so their runs resume only from stage boundaries."""
-        self.metrics.flush()
-        self.evals.flush()
+        for log in (self.metrics, self.evals, self.updates):
+            log.flush()
         self.state["wall"] = time.time() - self.t0
         save_checkpoint(self.run_dir, {
             "format": CHECKPOINT_FORMAT, "progress": self.state, "agent": self.agent.state_dict(),
             "env": env.state_dict() if hasattr(env, "state_dict") else None,
-            "obs": obs, "acc": acc, "promotion": None if promo is None else promo.state_dict(),
+            "obs": obs, "acc": acc, "length": length, "promotion": None if promo is None else promo.state_dict(),
             "mid_stage": env is not None})
 
     def _final_rate(self) -> float:

@@ -1,7 +1,8 @@
 """Soccer scenarios on dm_control: build, step, observe, emit events.
 
 make_vec_env(env_cfg, sim_cfg, seed) gives N environments behind one interface:
-reset() -> obs (N, 2, D); step(actions (N, 2, 3)) -> obs, envs.events.Events.
+reset() -> obs (N, 2, D); step(actions (N, 2, 3)) -> obs, envs.events.Events, final_obs
+(the observation an ended episode finished on; obs already holds the reset one).
 """
 from envs.config import EnvConfig, SimConfig, validate_env, validate_sim
 

@@ -161,7 +161,8 @@ class BatchVecEnv:
 
     # --- stepping --------------------------------------------------------------
     def step(self, actions: np.ndarray):
-        """actions (N, 2, 3) -> obs (N, 2, D), Events over N."""
+        """actions (N, 2, 3) -> obs (N, 2, D), Events over N, final_obs (N, 2, D): the
+        observation at the end of this step, before an ended episode's reset."""
         n = self.num_envs
         actions = np.clip(actions, -1.0, 1.0)
         self.ctrl[:, self.act_idx] = actions.reshape(n, -1)
@@ -181,12 +182,14 @@ class BatchVecEnv:
         self.steps += 1
         events = combine(self.cfg, touch, self.touched, goal, own_goal, self.off_court.copy(), self.steps)
         self.touched = events.touched.copy()
-        obs = self._observe()
+        final_obs = self._observe()
+        obs = final_obs
         done = np.flatnonzero(events.done)
         if done.size:
+            obs = final_obs.copy()
             self._reset_ids(done)
             obs[done] = self._observe()[done]
-        return obs, events
+        return obs, events, final_obs
 
     def _observe(self) -> np.ndarray:
         L, n = self.L, self.num_envs

@@ -62,7 +62,7 @@ class ComposerScenario:
 
 class ComposerVecEnv:
     """N independent scenarios; an environment whose episode ends is reset at once and
-    its returned observation is the first of the new episode."""
+    its returned observation is the first of the new episode (final_obs keeps the last)."""
 
     num_attackers = 2
 
@@ -77,7 +77,7 @@ class ComposerVecEnv:
         return np.stack([e.reset() for e in self.envs])
 
     def step(self, actions: np.ndarray):
-        """actions (N, 2, 3) -> obs (N, 2, D), Events over N."""
+        """actions (N, 2, 3) -> obs (N, 2, D), Events over N, final_obs (N, 2, D)."""
         obs, raws = zip(*(e.step(a) for e, a in zip(self.envs, actions)))
         obs = np.stack(obs)
         stack = lambda key: np.array([r[key] for r in raws])
@@ -85,11 +85,12 @@ class ComposerVecEnv:
         steps = np.array([e.steps for e in self.envs])
         events = combine(self.cfg, stack("touch"), touched_before, stack("goal"),
                          stack("own_goal"), stack("ball_out"), steps)
+        final_obs = obs.copy()
         for i, env in enumerate(self.envs):
             env.touched = events.touched[i].copy()
             if events.done[i]:
                 obs[i] = env.reset()
-        return obs, events
+        return obs, events, final_obs
 
     def close(self) -> None:
         for e in self.envs:

@@ -99,7 +99,8 @@ BACKENDS = ("batch", "composer")
 class SimConfig:
     backend: str = "batch"
     num_envs: int = 32
-    nthread: int = 2
+    nthread: int = 2  # MuJoCo's threads across environments
+    torch_threads: int = 1  # the learner's; more fight MuJoCo's threads for the cores
 
 
 def validate_sim(cfg: SimConfig) -> SimConfig:
@@ -107,6 +108,6 @@ def validate_sim(cfg: SimConfig) -> SimConfig:
         raise ConfigError(f"sim.backend={cfg.backend!r}: allowed {', '.join(BACKENDS)}")
     if cfg.num_envs < 1:
         raise ConfigError(f"sim.num_envs={cfg.num_envs}: must be >= 1")
-    if cfg.nthread < 1:
-        raise ConfigError(f"sim.nthread={cfg.nthread}: must be >= 1")
+    if cfg.nthread < 1 or cfg.torch_threads < 1:
+        raise ConfigError(f"sim.nthread={cfg.nthread}, sim.torch_threads={cfg.torch_threads}: must be >= 1")
     return cfg

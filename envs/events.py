@@ -14,7 +14,7 @@ from envs.config import EnvConfig
 
 # Names a reward term may ask for (rewards/ checks against this list).
 EVENT_NAMES = ("touch", "first_touch_by", "touched", "goal", "own_goal", "ball_out",
-               "timeout", "success", "done")
+               "timeout", "terminated", "success", "done")
 
 
 @dataclass
@@ -26,7 +26,8 @@ class Events:
     goal: np.ndarray  # the attackers scored (ball centre in the defenders' goal)
     own_goal: np.ndarray  # the ball went into the attackers' own goal
     ball_out: np.ndarray  # ball centre outside the field at the end of the step
-    timeout: np.ndarray  # the episode reached max_steps without ending otherwise
+    timeout: np.ndarray  # the episode reached max_steps without ending otherwise (truncation)
+    terminated: np.ndarray  # the episode ended by a rule of the task (goal, own goal, ball out with end)
     success: np.ndarray  # the scenario's success rule held at this step
     done: np.ndarray  # the episode ended at this step (env auto-resets)
 
@@ -49,4 +50,4 @@ def combine(cfg: EnvConfig, touch, touched_before, goal, own_goal, ball_out, ste
     timeout = ~ended & (steps >= cfg.max_steps)
     return Events(touch=touch, first_touch_by=touch & ~touched_before, touched=touched,
                   goal=goal, own_goal=own_goal, ball_out=ball_out, timeout=timeout,
-                  success=success, done=ended | timeout)
+                  terminated=ended, success=success, done=ended | timeout)

@@ -9,7 +9,7 @@ from envs.config import EnvConfig, Region, StartConfig
 from tests.scripted import FORWARD, scripted_env
 
 EVENT_KEYS = ("touch", "first_touch_by", "touched", "goal", "own_goal", "ball_out", "timeout",
-              "success", "done")
+              "terminated", "success", "done")
 
 
 def compare(cfg, actions, num_envs=2, seed=3):
@@ -17,9 +17,14 @@ def compare(cfg, actions, num_envs=2, seed=3):
     np.testing.assert_allclose(b.reset(), c.reset(), atol=1e-9)
     counts = {k: 0 for k in EVENT_KEYS}
     for t, a in enumerate(actions):
-        oc, ec = c.step(a)
-        ob, eb = b.step(a)
+        oc, ec, fc = c.step(a)
+        ob, eb, fb = b.step(a)
         np.testing.assert_allclose(ob, oc, atol=1e-7, err_msg=f"step {t}")
+        np.testing.assert_allclose(fb, fc, atol=1e-7, err_msg=f"final obs at step {t}")
+        live = ~ec.done  # where no episode ended, the final observation is the next one
+        np.testing.assert_array_equal(fc[live], oc[live])
+        if ec.done.any():  # where one ended, it is not the reset observation
+            assert not np.allclose(fc[ec.done], oc[ec.done])
         for k in EVENT_KEYS:
             np.testing.assert_array_equal(getattr(eb, k), getattr(ec, k), err_msg=f"{k} at step {t}")
             counts[k] += int(getattr(ec, k).sum())
@@ -41,6 +46,8 @@ def test_random_actions_match_composer(defenders):
     actions[:, :, :, 0] = np.where(rng.random((300, 2, 2)) < 0.6, -1.0, actions[:, :, :, 0])
     counts = compare(busy_env3(defenders), actions)
     assert counts["done"] >= 4 and counts["touch"] > 0
+    assert counts["timeout"] > 0 and counts["terminated"] > 0  # both ways an episode ends
+    assert counts["terminated"] + counts["timeout"] == counts["done"]
 
 
 def test_scripted_goals_and_pinned_defenders_match_composer():

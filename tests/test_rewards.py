@@ -71,7 +71,7 @@ def test_first_touch_on_a_scripted_physical_episode():
     shaped, sparse = reward(SHAPED), reward(SPARSE)
     got = []
     for _ in range(120):
-        _, ev = env.step(np.array([[FORWARD, (0, 0, 0)]]))
+        _, ev, _ = env.step(np.array([[FORWARD, (0, 0, 0)]]))
         got.append((shaped(ev).sum(), sparse(ev).sum(), ev.touch[0, 0]))
         if ev.done[0]:
             break

@@ -68,11 +68,34 @@ def test_a_tiny_three_stage_run_writes_every_file_consistently(tiny_run):
     assert summary["objective"] == pytest.approx(float(evals[-1]["success_rate"]))
 
 
-def test_kill_and_resume_matches_the_uninterrupted_run_row_for_row(tiny_run, tmp_path):
-    ref, _ = tiny_run
+PPO = ["agent=ppo", "agent.rollout_steps=6", "agent.epochs=2", "agent.minibatches=2"]
+
+
+@pytest.fixture(scope="module")
+def tiny_ppo_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "tiny_ppo"
+    res = run(TINY + PPO + [f"hydra.run.dir={out}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    return out, res
+
+
+def test_a_ppo_run_writes_its_updates_and_differs_from_reinforce(tiny_run, tiny_ppo_run):
+    ppo, ref = tiny_ppo_run[0], tiny_run[0]
+    updates = rows(ppo / "updates.csv")
+    # 4 envs, 6-step rollouts, 40-step episodes, 3 stages: several updates, each after 24 env steps
+    assert len(updates) >= 10
+    assert all(int(u["env_steps"]) % 24 == 0 for u in updates)
+    assert {"approx_kl", "clipfrac", "entropy", "explained_variance"} <= set(updates[0])
+    assert [int(r["episode"]) for r in rows(ppo / "metrics.csv")] == list(range(1, 31))
+    assert without_wall(rows(ppo / "metrics.csv")) != without_wall(rows(ref / "metrics.csv"))
+
+
+@pytest.mark.parametrize("agent", ["reinforce", "ppo"])
+def test_kill_and_resume_matches_the_uninterrupted_run_row_for_row(agent, tiny_run, tiny_ppo_run, tmp_path):
+    ref, extra = (tiny_run[0], []) if agent == "reinforce" else (tiny_ppo_run[0], PPO)
     out = tmp_path / "killed"
     env = {**os.environ, "MUJOCO_GL": "disable"}
-    proc = subprocess.Popen([sys.executable, "run.py", *TINY, f"hydra.run.dir={out}"], cwd=ROOT, env=env,
+    proc = subprocess.Popen([sys.executable, "run.py", *TINY, *extra, f"hydra.run.dir={out}"], cwd=ROOT, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     ck = out / "checkpoints" / "last.pt"
     deadline = time.time() + 300
@@ -92,6 +115,7 @@ def test_kill_and_resume_matches_the_uninterrupted_run_row_for_row(tiny_run, tmp
     assert res.returncode == 0, res.stderr[-2000:]
     assert without_wall(rows(out / "metrics.csv")) == without_wall(rows(ref / "metrics.csv"))
     assert rows(out / "eval.csv") == rows(ref / "eval.csv")
+    assert rows(out / "updates.csv") == rows(ref / "updates.csv")
     assert json.loads((out / "stages.json").read_text()) == json.loads((ref / "stages.json").read_text())
 
 
@@ -129,6 +153,8 @@ def test_missing_run_directory_is_a_clear_error(tmp_path):
     (["+curriculum.stages.one_defender.env.defenders=5"], "env.defenders=5"),
     (["reward.terms.first_touch.weight=abc"], "first_touch.weight"),
     (["+reward.terms.kick.weight=1"], "reward.terms.kick: unknown term"),
+    (["agent=ppo", "+agent.policy_lr=1e-3"], "agent.policy_lr: not an option of agent 'ppo'; its options: "),
+    (["agent=ppo", "agent.clip_coef=-1"], "agent.clip_coef=-1.0: must be > 0"),
 ])
 def test_bad_config_fails_before_training_with_one_clear_message(override, needle, tmp_path):
     (tmp_path / "curriculum").mkdir()
@@ -139,9 +165,12 @@ def test_bad_config_fails_before_training_with_one_clear_message(override, needl
     assert not (tmp_path / "bad" / "metrics.csv").exists()
 
 
-def test_a_diverging_learner_stops_with_a_clear_message_and_a_failed_summary(tmp_path):
+@pytest.mark.parametrize("diverge", [["agent.policy_lr=1e12", "agent.value_lr=1e12", "agent.max_grad_norm=1e30"],
+                                     ["agent=ppo", "agent.lr=1e12", "agent.max_grad_norm=1e30",
+                                      "agent.rollout_steps=8"]])
+def test_a_diverging_learner_stops_with_a_clear_message_and_a_failed_summary(diverge, tmp_path):
     out = tmp_path / "nan"
-    res = run(["agent.policy_lr=1e12", "agent.value_lr=1e12", "agent.max_grad_norm=1e30", "curriculum=single",
+    res = run([*diverge, "curriculum=single",
                "curriculum.stages.train.episodes=200", "sim.num_envs=4", "env.time_limit=0.5",
                "eval.every=0", "checkpoint_every=8", "progress=false", f"hydra.run.dir={out}"])
     assert res.returncode == 2

@@ -13,7 +13,7 @@ def run(cfg, actions_fn, steps, seed=0):
     obs = [env.reset()]
     events = []
     for t in range(steps):
-        o, ev = env.step(np.asarray(actions_fn(t), float).reshape(1, 2, 3))
+        o, ev, _ = env.step(np.asarray(actions_fn(t), float).reshape(1, 2, 3))
         obs.append(o)
         events.append(ev)
         if ev.done[0]:
@@ -130,7 +130,7 @@ def test_same_seed_same_actions_same_observations_and_events():
         obs = [env.reset()]
         evs = []
         for a in actions:
-            o, ev = env.step(a)
+            o, ev, _ = env.step(a)
             obs.append(o)
             evs.append(np.concatenate([ev.touch.ravel(), ev.done, ev.goal]))
         runs.append((np.stack(obs), np.stack(evs)))

@@ -2,3 +2,4 @@
 backend: composer
 num_envs: 4
 nthread: 1       # unused by composer
+torch_threads: 1

@@ -1,0 +1,151 @@
+"""The agent seam: what the orchestrator may ask of a learner, and the registry.
+
+The orchestrator owns the curriculum, the rollout and the run directory; an agent
+owns when and how it learns. Per control step the orchestrator calls
+
+    actions = agent.act(obs)              # (N, A, D) -> (N, A, act_dim) in [-1, 1]
+    stats = agent.step(Transition(...))   # what happened; a dict if it learned, else None
+
+and around stages `start_stage(...)` / `end_stage()`. `policy(...)` acts for
+evaluation and changes nothing. An agent registers itself by name with its own
+config schema:
+
+    @register("ppo", PPOConfig)
+    class PPO(Agent): ...
+
+so `agent=ppo` in Hydra finds it and a key the schema lacks is one clear error.
+"""
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, Dict, Optional
+
+import numpy as np
+import torch
+from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from envs.config import ConfigError
+
+
+@dataclass
+class Transition:
+    """One control step of N environments, as the orchestrator saw it."""
+    obs: np.ndarray  # (N, A, D) what the actions were chosen from
+    actions: np.ndarray  # (N, A, act_dim) what act() returned
+    reward: np.ndarray  # (N,) the team reward of this step (every attacker receives it)
+    terminated: np.ndarray  # (N,) bool: ended by the task's rule (goal, own goal, ...)
+    truncated: np.ndarray  # (N,) bool: cut by the time limit (the value may be bootstrapped)
+    final_obs: np.ndarray  # (N, A, D) the observation after this step, before any reset
+
+    @property
+    def done(self) -> np.ndarray:
+        return self.terminated | self.truncated
+
+
+class Agent(ABC):
+    """A learner for A attackers in N environments."""
+
+    # torch threads for updates: the physics is idle then, so the orchestrator lets an
+    # update use every core of the job (sim.nthread); acting stays on sim.torch_threads
+    update_threads = 1
+    stats_keys: tuple = ()  # what step()/end_stage() return after an update: updates.csv's columns
+
+    def __init__(self, cfg, obs_dim: int, num_envs: int, num_attackers: int, act_dim: int, seed: int):
+        self.cfg = cfg
+
+    @contextlib.contextmanager
+    def update_context(self):
+        """Threads and, with the agent's `bf16` option, bfloat16 autocast for an update."""
+        before = torch.get_num_threads()
+        torch.set_num_threads(self.update_threads)
+        try:
+            with torch.autocast("cpu", torch.bfloat16) if self.cfg.bf16 else contextlib.nullcontext():
+                yield
+        finally:
+            torch.set_num_threads(before)
+
+    @abstractmethod
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """Training actions for obs (N, A, D); the agent may remember what it needs."""
+
+    @abstractmethod
+    def policy(self, obs: np.ndarray, greedy: bool, rng: np.random.Generator) -> np.ndarray:
+        """Evaluation actions: no learning state changes, randomness from `rng` only."""
+
+    @abstractmethod
+    def step(self, tr: Transition) -> Optional[Dict[str, float]]:
+        """Take one step's transitions; learn if the agent decides to (then return its stats)."""
+
+    @abstractmethod
+    def start_stage(self, num_envs: int, max_steps: int, reset_optimizer: bool) -> None:
+        """Fresh environments begin; weights carry over."""
+
+    @abstractmethod
+    def end_stage(self) -> Optional[Dict[str, float]]:
+        """The stage ended: learn from what is complete if the agent wants, drop the rest."""
+
+    @abstractmethod
+    def parameters(self):
+        """Every tensor a NaN check should look at."""
+
+    @abstractmethod
+    def state_dict(self) -> dict: ...
+
+    @abstractmethod
+    def load_state_dict(self, state: dict) -> None: ...
+
+    def finite(self) -> bool:
+        return all(bool(np.isfinite(p.detach().float().numpy()).all()) for p in self.parameters())
+
+
+AGENTS: Dict[str, tuple] = {}  # name -> (class, config dataclass)
+
+
+def register(name: str, config_cls):
+    def wrap(cls):
+        AGENTS[name] = (cls, config_cls)
+        cls.name = name
+        return cls
+    return wrap
+
+
+def agent_config(raw: Dict[str, Any]):
+    """The agent's typed config from `agent.*` (a mapping), checked against its schema."""
+    raw = dict(raw or {})
+    name = raw.get("name", "reinforce")
+    if name not in AGENTS:
+        raise ConfigError(f"agent.name={name!r}: allowed {', '.join(sorted(AGENTS))}")
+    cls, schema = AGENTS[name]
+    keys = [f.name for f in dataclasses.fields(schema)]
+    for key in raw:
+        if key not in keys:
+            raise ConfigError(f"agent.{key}: not an option of agent {name!r}; its options: {', '.join(keys)}")
+    try:
+        cfg = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema), raw))
+    except OmegaConfBaseException as e:
+        key = getattr(e, "full_key", "") or "?"
+        raise ConfigError(f"agent.{key}={raw.get(key.split('.')[0])!r}: {str(e).splitlines()[0]}") from None
+    cls.validate(cfg)
+    return cfg
+
+
+def make_agent(raw: Dict[str, Any], obs_dim: int, num_envs: int, num_attackers: int = 2,
+               act_dim: int = 3, seed: int = 0) -> Agent:
+    cfg = raw if dataclasses.is_dataclass(raw) else agent_config(raw)
+    cls, _ = AGENTS[cfg.name]
+    return cls(cfg, obs_dim, num_envs, num_attackers, act_dim, seed)
+
+
+def positive(cfg, *keys) -> None:
+    for key in keys:
+        if not getattr(cfg, key) > 0:
+            raise ConfigError(f"agent.{key}={getattr(cfg, key)}: must be > 0")
+
+
+def one_of(cfg, key: str, allowed) -> None:
+    if getattr(cfg, key) not in allowed:
+        raise ConfigError(f"agent.{key}={getattr(cfg, key)!r}: allowed {', '.join(allowed)}")

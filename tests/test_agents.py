@@ -1,0 +1,138 @@
+"""Both learners behind the agent seam learn real small problems, save and load exactly,
+bootstrap at truncation, and reject bad options with one message."""
+import numpy as np
+import pytest
+import torch
+
+from agents import Transition, agent_config, make_agent
+from agents.reinforce import tanh_log_prob
+from envs.config import ConfigError
+
+SMALL = {
+    "reinforce": dict(name="reinforce", policy_hidden=[16], value_hidden=[16], policy_lr=3e-3, value_lr=1e-2,
+                      policy_optimizer="adam", init_std=0.5),
+    "ppo": dict(name="ppo", actor_hidden=[16], critic_hidden=[16], lr=3e-3, rollout_steps=8, epochs=4,
+                minibatches=2, init_std=0.5),
+}
+
+
+def step(agent, obs, actions, reward, done, final=None, truncated=None):
+    n = len(reward)
+    truncated = np.zeros(n, bool) if truncated is None else truncated
+    return agent.step(Transition(obs, actions, reward, done & ~truncated, truncated,
+                                 obs if final is None else final))
+
+
+@pytest.mark.parametrize("name", ["reinforce", "ppo"])
+def test_learns_a_gaussian_bandit_to_within_0_1_of_the_best_action(name):
+    # one-step episodes; reward peaks at action 0.5 for attacker 0 and -0.3 for attacker 1
+    target = np.array([0.5, -0.3])
+    agent = make_agent({**SMALL[name], "shared_policy": False}, obs_dim=1, num_envs=16, act_dim=1)
+    obs = np.ones((16, 2, 1))
+    for _ in range(800):
+        a = agent.act(obs)
+        reward = -((a[..., 0] - target) ** 2).sum(1)  # team reward
+        step(agent, obs, a, reward, np.ones(16, bool))
+    greedy = agent.policy(obs[:1], greedy=True, rng=np.random.default_rng(0))
+    assert np.abs(greedy[0, :, 0] - target).max() < 0.1
+    assert -((greedy[0, :, 0] - target) ** 2).sum() > -(target ** 2).sum() + 0.2
+
+
+@pytest.mark.parametrize("name", ["reinforce", "ppo"])
+def test_learns_to_wait_for_a_delayed_reward_in_a_short_control_task(name):
+    # 5-step episodes on a line: x += 0.2 a; reward 1 at the end when x > 0.6
+    agent = make_agent(SMALL[name], obs_dim=2, num_envs=32, num_attackers=1, act_dim=1, seed=1)
+    rates = []
+    for _ in range(150):
+        x = np.zeros(32)
+        for t in range(5):
+            obs = np.stack([x, np.full(32, t / 5)], -1)[:, None, :]
+            a = agent.act(obs)
+            x = x + 0.2 * a[:, 0, 0]
+            step(agent, obs, a, (x > 0.6).astype(float) * (t == 4), np.full(32, t == 4))
+        rates.append((x > 0.6).mean())
+    assert np.mean(rates[:10]) < 0.3 and np.mean(rates[-10:]) > 0.9
+
+
+def test_log_prob_matches_the_density_of_the_executed_tanh_action():
+    mean, std = torch.tensor([[0.3]]), torch.tensor([[0.7]])
+    u = torch.tensor([[1.1]])
+    a = torch.tanh(u)
+    # density of a = tanh(u): p_u(u) / |da/du|
+    expected = torch.distributions.Normal(mean, std).log_prob(u) - torch.log(1 - a ** 2)
+    assert torch.allclose(tanh_log_prob(u, mean, std), expected.sum(-1), atol=1e-5)
+
+
+def test_ppo_adds_the_discounted_value_of_the_final_observation_at_truncation_only():
+    agent = make_agent({**SMALL["ppo"], "normalize_reward": False, "normalize_obs": False}, obs_dim=3,
+                       num_envs=3, seed=0)
+    obs = np.zeros((3, 2, 3))
+    final = np.random.default_rng(0).normal(size=(3, 2, 3))
+    a = agent.act(obs)
+    agent.step(Transition(obs, a, np.ones(3), np.array([False, True, False]), np.array([True, False, False]),
+                          final))
+    with torch.no_grad():
+        v_final = agent._value(torch.as_tensor(final, dtype=torch.float32)).numpy()
+    stored = agent.buf["reward"][0].numpy()
+    np.testing.assert_allclose(stored[0], 1 + 0.99 * v_final[0], rtol=1e-5)  # truncated: bootstrapped
+    np.testing.assert_allclose(stored[1:], 1.0)  # terminated and running: the reward alone
+    assert abs(v_final[0]).max() > 1e-3  # the bootstrap was not zero by accident
+
+
+def test_the_centralised_critic_sees_the_teammate_and_the_decentralised_one_does_not():
+    rng = np.random.default_rng(0)
+    obs = torch.as_tensor(rng.normal(size=(4, 2, 5)), dtype=torch.float32)
+    moved = obs.clone()
+    moved[:, 1] += 1.0  # change only attacker 1's observation
+    for central, changes in ((True, True), (False, False)):
+        agent = make_agent({**SMALL["ppo"], "centralized_critic": central}, obs_dim=5, num_envs=4)
+        with torch.no_grad():
+            v0, v1 = agent._value(obs)[:, 0], agent._value(moved)[:, 0]  # attacker 0's value
+        assert (not torch.allclose(v0, v1)) == changes
+
+
+@pytest.mark.parametrize("name", ["reinforce", "ppo"])
+def test_a_saved_agent_continues_exactly_like_the_original(name):
+    def drive(agent, steps, rng):
+        out = []
+        for t in range(steps):
+            obs = rng.normal(size=(4, 2, 3))
+            a = agent.act(obs)
+            done = rng.random(4) < 0.2
+            step(agent, obs, a, rng.normal(size=4), done, truncated=done & (rng.random(4) < 0.5))
+            out.append(a)
+        return np.stack(out)
+
+    kw = dict(obs_dim=3, num_envs=4, seed=5)
+    a, b = make_agent(SMALL[name], **kw), make_agent(SMALL[name], **kw)
+    drive(a, 13, np.random.default_rng(1))  # mid-rollout and with episodes half done
+    b.load_state_dict(a.state_dict())
+    np.testing.assert_array_equal(drive(a, 30, np.random.default_rng(2)), drive(b, 30, np.random.default_rng(2)))
+
+
+@pytest.mark.parametrize("name,opt", [("reinforce", "policy_opt"), ("ppo", "opt")])
+def test_reset_optimizer_starts_the_stage_with_fresh_optimizer_state(name, opt):
+    agent = make_agent(SMALL[name], obs_dim=1, num_envs=16)
+    obs = np.ones((16, 2, 1))
+    for _ in range(8):
+        step(agent, obs, agent.act(obs), np.ones(16), np.ones(16, bool))
+    assert getattr(agent, opt).state  # Adam's moments exist after updates
+    agent.start_stage(16, 400, reset_optimizer=False)
+    assert getattr(agent, opt).state
+    agent.start_stage(16, 400, reset_optimizer=True)
+    assert not getattr(agent, opt).state
+
+
+@pytest.mark.parametrize("raw,needle", [
+    ({"name": "ppo", "policy_lr": 1e-3}, "agent.policy_lr: not an option of agent 'ppo'; its options: name, "),
+    ({"name": "reinforce", "clip_coef": 0.2}, "agent.clip_coef: not an option of agent 'reinforce'"),
+    ({"name": "sac"}, "agent.name='sac': allowed ppo, reinforce"),
+    ({"name": "ppo", "epochs": 0}, "agent.epochs=0: must be > 0"),
+    ({"name": "ppo", "lr": "fast"}, "agent.lr='fast'"),
+    ({"name": "ppo", "gae_lambda": 1.5}, "agent.gae_lambda=1.5: must be in [0, 1]"),
+    ({"name": "reinforce", "activation": "gelu"}, "agent.activation='gelu': allowed tanh, relu"),
+])
+def test_bad_agent_options_are_one_clear_message(raw, needle):
+    with pytest.raises(ConfigError) as e:
+        agent_config(raw)
+    assert needle in str(e.value) and "\n" not in str(e.value)
