@@ -20,6 +20,8 @@ seeds; IQM: interquartile mean; episodes to {level:g}: total training episodes (
 at the first evaluation reaching {level:g}, median over seeds, runs that never reach it count as
 never; AUC: area under the evaluation success curve over total episodes, divided by its length.
 Rows are split by status: unfinished, pruned and failed runs are never mixed with finished ones.
+Differences (--baseline): mean over seeds minus the baseline's, 95% percentile bootstrap interval
+resampling each condition's seeds, and a two-sided permutation test's p-value.
 """
 
 
@@ -32,19 +34,24 @@ def main(argv=None) -> int:
     p.add_argument("--smooth", type=int, default=100, help="episodes averaged in the reward curves (100)")
     p.add_argument("--mixed-tasks", action="store_true", help="allow runs evaluated on different final tasks")
     p.add_argument("--no-plots", action="store_true", help="the table only")
+    p.add_argument("--baseline", help="a condition (its label, or text only its label contains): every other "
+                                      "finished condition's difference from it, with a 95%% CI and a p-value")
+    p.add_argument("--permutations", type=int, default=10_000,
+                   help="permutation-test relabellings (10000; exact when there are fewer)")
     args = p.parse_args(argv)
     try:
         if not 0.0 <= args.level <= 1.0:
             raise CompareError(f"--level={args.level}: must be in [0, 1]")
-        if args.bootstrap < 1 or args.smooth < 1:
-            raise CompareError("--bootstrap and --smooth must be >= 1")
+        if args.bootstrap < 1 or args.smooth < 1 or args.permutations < 1:
+            raise CompareError("--bootstrap, --smooth and --permutations must be >= 1")
         runs = find_runs(args.dirs)
         if not args.mixed_tasks:
             check_same_task(runs)
         keys = label_conditions(runs)
         rows = table.build(runs, args.level, args.bootstrap)
+        base = table.add_differences(rows, args.baseline, args.bootstrap, args.permutations) if args.baseline else None
         out = Path(args.out) if args.out else Path(args.dirs[0]) / "comparison"
-        text = table.write(rows, args.level, out)
+        text = table.write(rows, args.level, out, base)
         made = [] if args.no_plots else plots.write(runs, out, args.bootstrap, args.smooth)
     except CompareError as e:
         print(f"compare.py: error: {e}", file=sys.stderr)

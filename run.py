@@ -7,6 +7,7 @@ that directory (other overrides are ignored).
 """
 from __future__ import annotations
 
+import logging
 import os
 import sys
 from pathlib import Path
@@ -21,11 +22,13 @@ from omegaconf import OmegaConf  # noqa: E402
 
 from curriculum.experiment import ExperimentConfig, validate  # noqa: E402
 from curriculum.orchestrator import Orchestrator, TrainingError  # noqa: E402
+from curriculum.restart import previous  # noqa: E402
 from curriculum.run_dir import RunDirError, load_checkpoint  # noqa: E402
 from curriculum.stages import check_stage_keys  # noqa: E402
 from envs.config import ConfigError  # noqa: E402
 
 ConfigStore.instance().store(name="stepwise_schema", node=ExperimentConfig)
+log = logging.getLogger("stepwise")
 
 
 def fail(message: str) -> None:
@@ -50,12 +53,20 @@ def resume_run(run_dir: str) -> float:
 
 
 def sweep_job(cfg: ExperimentConfig, run_dir: Path) -> float:
-    """One run, linked to its Optuna trial when a sweeper set trial.number."""
+    """One run, linked to its Optuna trial when a sweeper set trial.number. A run directory
+    that already holds this run is continued: finished -> skipped, interrupted -> resumed."""
+    kind, found = previous(run_dir, validate(cfg))
+    if kind == "skip":
+        log.info("%s already %s: skipped (objective %s)", run_dir, found["status"], found["objective"])
+        return float(found["objective"])
+    checkpoint = found if kind == "resume" else None
+    if kind == "resume":
+        log.info("%s: resuming from its checkpoint at episode %d", run_dir, found["progress"]["episodes"])
     if cfg.trial.number is None:
-        return float(train(cfg, run_dir)["objective"])
+        return float(train(cfg, run_dir, checkpoint=checkpoint)["objective"])
     from optuna import TrialPruned
     from sweeps.trial_link import TrialLink
-    summary = train(cfg, run_dir, report=TrialLink(cfg.trial, run_dir).report)
+    summary = train(cfg, run_dir, checkpoint=checkpoint, report=TrialLink(cfg.trial, run_dir).report)
     if summary["status"] == "pruned":
         raise TrialPruned(summary["reason"])  # the sweeper marks the trial pruned
     return float(summary["objective"])

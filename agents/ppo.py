@@ -6,8 +6,9 @@ steps the rollout gets GAE(lambda) advantages and `epochs` passes of `minibatche
 minibatches of the clipped surrogate objective, a (clipped) value loss and an
 entropy bonus. Each attacker is one PPO sample with the team reward.
 
-- Policy: Gaussian with a state-independent log std (CleanRL); the env clips the
-  action to [-1, 1], the log-probability is that of the unclipped sample.
+- Policy: Gaussian with a state-independent log std (CleanRL); the action is the
+  sample clipped to [-1, 1] (CleanRL) or its tanh (`squash`); the log-probability
+  is that of the sample.
 - Critic: decentralised V(o_a), or centralised V(o_a, o_others) with
   `centralized_critic` (MAPPO's agent-specific global state: own view first).
 - Truncation: at the time limit the reward gets + gamma V(final observation), so the
@@ -26,6 +27,10 @@ from torch import nn
 from agents.base import Agent, Transition, one_of, positive, register
 from agents.networks import ACTIVATIONS, PerAttacker, RunningNorm, mlp
 from envs.config import ConfigError
+
+# how a Gaussian sample u becomes an action in [-1, 1]. The log-probability is u's: the
+# tanh Jacobian depends on u only, so it cancels in PPO's ratio.
+SQUASH = {"clip": lambda u: np.clip(u, -1.0, 1.0), "tanh": np.tanh}
 
 
 @dataclass
@@ -55,6 +60,7 @@ class PPOConfig:
     normalize_reward: bool = True
     value_norm: bool = False
     init_std: float = 1.0
+    squash: str = "clip"
     bootstrap_truncated: bool = True
     bf16: bool = False
 
@@ -68,6 +74,7 @@ class PPO(Agent):
     @staticmethod
     def validate(cfg: PPOConfig) -> None:
         one_of(cfg, "activation", ACTIVATIONS)
+        one_of(cfg, "squash", SQUASH)
         positive(cfg, "rollout_steps", "epochs", "minibatches", "lr", "clip_coef", "max_grad_norm", "init_std")
         for key in ("gamma", "gae_lambda"):
             if not 0.0 <= getattr(cfg, key) <= 1.0:
@@ -148,7 +155,7 @@ class PPO(Agent):
         u = mean + std * torch.from_numpy(self.rng.standard_normal(mean.shape, dtype=np.float32))
         logp = torch.distributions.Normal(mean, std, validate_args=False).log_prob(u).sum(-1)
         self.last = (x, u, logp, self._value(x))
-        return np.clip(u.numpy(), -1.0, 1.0)
+        return SQUASH[self.cfg.squash](u.numpy())
 
     @torch.no_grad()
     def policy(self, obs: np.ndarray, greedy: bool, rng) -> np.ndarray:
@@ -156,7 +163,7 @@ class PPO(Agent):
         mean = self.actor(x).numpy()
         if not greedy:
             mean = mean + self._std(x.shape[1]).numpy() * rng.standard_normal(mean.shape, dtype=np.float32)
-        return np.clip(mean, -1.0, 1.0)
+        return SQUASH[self.cfg.squash](mean)
 
     # --- recording ----------------------------------------------------------------
     def step(self, tr: Transition):

@@ -20,6 +20,7 @@ import torch
 from agents import Transition, make_agent
 from curriculum.experiment import ExperimentConfig
 from curriculum.promotion import Promotion
+from curriculum.restart import digest, full_config
 from curriculum.run_dir import CsvLog, RunDirError, save_checkpoint, write_json
 from curriculum.stages import stage_env
 from envs import layout, make_vec_env
@@ -73,6 +74,7 @@ class Orchestrator:
                  report: Optional[Callable[[int, float], None]] = None):
         self.cfg, self.run_dir = cfg, Path(run_dir)
         self.report = report  # called as report(scheduled_episode, eval_success_rate) after each eval
+        self.digest = digest(cfg)  # a study run again recognises this run by it (curriculum/restart.py)
         self.stages = list(cfg.curriculum.stages.items())
         self.stage_envs = [stage_env(cfg.env, s, n) for n, s in self.stages]
         self.stage_rewards = [Reward(stage_reward(cfg.reward, s.reward)) for _, s in self.stages]
@@ -264,6 +266,7 @@ class Orchestrator:
         self.state["wall"] = time.time() - self.t0
         save_checkpoint(self.run_dir, {
             "format": CHECKPOINT_FORMAT, "progress": self.state, "agent": self.agent.state_dict(),
+            "config": full_config(self.cfg), "config_digest": self.digest,
             "env": env.state_dict() if hasattr(env, "state_dict") else None,
             "obs": obs, "acc": acc, "length": length, "promotion": None if promo is None else promo.state_dict(),
             "mid_stage": env is not None})
@@ -284,4 +287,4 @@ class Orchestrator:
                 "final_success_rate": self._final_rate(),
                 "last_eval_success_rate": st["last_eval"], "episodes": st["episodes"],
                 "env_steps": st["env_steps"], "wall_seconds": round(time.time() - self.t0, 2),
-                "stages": st["stage_log"], "seed": self.cfg.seed}
+                "stages": st["stage_log"], "seed": self.cfg.seed, "config_digest": self.digest}

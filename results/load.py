@@ -12,7 +12,7 @@ from omegaconf import OmegaConf
 from results import CompareError
 
 # keys that are not part of a condition: seeds are what a condition is averaged over
-NOT_CONDITION = ("seed", "trial.", "resume", "progress", "checkpoint_every", "sim.nthread")
+NOT_CONDITION = ("seed", "trial.", "resume", "progress", "checkpoint_every", "sim.nthread", "sim.torch_threads")
 NAMED_GROUPS = ("env", "reward", "curriculum", "agent")  # a group's `name` stands for its preset
 MISSING = "<unset>"
 

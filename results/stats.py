@@ -45,3 +45,38 @@ def normalised_auc(episodes, rates) -> float:
         return float(rates[-1])
     area = float(np.sum((rates[1:] + rates[:-1]) / 2 * np.diff(episodes)))
     return area / float(episodes[-1] - episodes[0])
+
+
+def difference_ci(a, b, n_boot: int = 10_000, level: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
+    """mean(a) - mean(b) and its percentile bootstrap interval, resampling the seeds of each
+    condition independently (with replacement)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    diff = float(a.mean() - b.mean())
+    rng = np.random.default_rng(seed)
+    boot = (a[rng.integers(0, len(a), size=(n_boot, len(a)))].mean(1)
+            - b[rng.integers(0, len(b), size=(n_boot, len(b)))].mean(1))
+    alpha = (1.0 - level) / 2
+    lo, hi = np.quantile(boot, [alpha, 1 - alpha])
+    return diff, float(lo), float(hi)
+
+
+def permutation_p(a, b, n_perm: int = 10_000, seed: int = 0) -> float:
+    """Two-sided permutation test of mean(a) = mean(b): the share of relabellings of the pooled
+    seeds whose |difference of means| is at least the observed one. Exact (every relabelling)
+    when there are at most n_perm of them; otherwise n_perm random ones, (k + 1) / (n + 1)."""
+    from itertools import combinations
+    from math import comb
+
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    pooled, n = np.concatenate([a, b]), len(a)
+    observed = abs(a.mean() - b.mean()) - 1e-12  # ties count as extreme
+    total = pooled.sum()
+    if comb(len(pooled), n) <= n_perm:
+        sums = np.array([pooled[list(c)].sum() for c in combinations(range(len(pooled)), n)])
+        diffs = np.abs(sums / n - (total - sums) / len(b))
+        return float(np.mean(diffs >= observed))
+    rng = np.random.default_rng(seed)
+    idx = np.argsort(rng.random((n_perm, len(pooled))), axis=1)[:, :n]
+    sums = pooled[idx].sum(1)
+    diffs = np.abs(sums / n - (total - sums) / len(b))
+    return float((np.sum(diffs >= observed) + 1) / (n_perm + 1))

@@ -9,7 +9,9 @@ from typing import Dict, List
 import numpy as np
 
 from results.load import Run
-from results.stats import bootstrap_ci, episodes_to_level, iqm, normalised_auc
+from results import CompareError
+from results.stats import (bootstrap_ci, difference_ci, episodes_to_level, iqm, normalised_auc,
+                           permutation_p)
 
 STATUS_ORDER = ("finished", "unfinished", "pruned", "failed")
 
@@ -56,8 +58,49 @@ def build(runs: List[Run], level: float, n_boot: int) -> List[dict]:
             "env_steps_mean": float(np.mean([n["env_steps"] for n in nums])),
             "wall_minutes_mean": float(np.mean([n["wall"] for n in nums])) / 60,
             "trials": " ".join(str(t) for t in sorted(r.trial for r in members if r.trial is not None)),
+            "_final": final, "_auc": np.array([n["auc"] for n in nums]),
         })
     return rows
+
+
+DIFF_METRICS = (("final", "_final"), ("auc", "_auc"))
+
+
+def add_differences(rows: List[dict], baseline: str, n_boot: int, n_perm: int) -> dict:
+    """For each finished condition other than `baseline` (a condition's label, or a text only one
+    finished label contains), the difference in final success and in AUC from the baseline with
+    a 95% bootstrap interval over seeds and a permutation-test p-value, added to its row."""
+    finished = [r for r in rows if r["status"] == "finished"]
+    matches = [r for r in finished if r["condition"] == baseline] or [r for r in finished if baseline in r["condition"]]
+    if len(matches) != 1:
+        labels = "; ".join(r["condition"] for r in finished)
+        raise CompareError(f"--baseline {baseline!r} matches {len(matches)} finished conditions; "
+                           f"give one of: {labels}")
+    base = matches[0]
+    for r in finished:
+        if r is base:
+            continue
+        for name, key in DIFF_METRICS:
+            diff, lo, hi = difference_ci(r[key], base[key], n_boot=n_boot)
+            r[f"diff_{name}"], r[f"diff_{name}_ci_low"], r[f"diff_{name}_ci_high"] = diff, lo, hi
+            r[f"diff_{name}_p"] = permutation_p(r[key], base[key], n_perm=n_perm)
+    return base
+
+
+def differences_markdown(rows: List[dict], base: dict) -> str:
+    head = ["condition", "seeds", "Δ final success", "95% CI", "p", "Δ AUC", "95% CI", "p"]
+    lines = [f"Differences from the baseline `{base['condition']}` ({base['seeds']} seeds):", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        if "diff_final" not in r:
+            continue
+        cells = [r["condition"], str(r["seeds"])]
+        for name in ("final", "auc"):
+            cells += [f"{r[f'diff_{name}']:+.3f}",
+                      f"[{r[f'diff_{name}_ci_low']:+.3f}, {r[f'diff_{name}_ci_high']:+.3f}]",
+                      f"{r[f'diff_{name}_p']:.3f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def _cell(key: str, value) -> str:
@@ -94,13 +137,21 @@ def markdown(rows: List[dict], level: float) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write(rows: List[dict], level: float, out: Path) -> str:
-    """Write results.md and results.csv to out; return the Markdown table."""
+def write(rows: List[dict], level: float, out: Path, base: dict = None) -> str:
+    """Write results.md and results.csv to out; return the Markdown table(s)."""
     out.mkdir(parents=True, exist_ok=True)
     text = markdown(rows, level)
+    if base is not None:
+        text += "\n" + differences_markdown(rows, base)
     (out / "results.md").write_text(text)
+    columns = [k for k in rows[0] if not k.startswith("_")]
+    if base is not None:  # the difference columns, empty for the baseline and unfinished rows
+        columns += [f"diff_{m}{s}" for m, _ in DIFF_METRICS for s in ("", "_ci_low", "_ci_high", "_p")]
+        for r in rows:
+            r.setdefault("baseline", base["condition"])
+        columns.append("baseline")
     with open(out / "results.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
         w.writeheader()
         w.writerows(rows)
     return text

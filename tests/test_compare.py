@@ -5,7 +5,7 @@ import shutil
 import numpy as np
 import pytest
 
-from results.stats import bootstrap_ci, episodes_to_level, iqm, normalised_auc
+from results.stats import bootstrap_ci, difference_ci, episodes_to_level, iqm, normalised_auc, permutation_p
 from tests.cli import TINY_SINGLE, run
 
 RUN_FILES = (".hydra/config.yaml", "metrics.csv", "eval.csv", "stages.json", "summary.json", "checkpoints/last.pt")
@@ -25,6 +25,29 @@ def test_bootstrap_ci_of_a_mean_agrees_with_the_normal_approximation():
     assert lo == pytest.approx(0.5 - half, abs=0.006) and hi == pytest.approx(0.5 + half, abs=0.006)
     assert bootstrap_ci([0.3, 0.3, 0.3]) == (pytest.approx(0.3), pytest.approx(0.3))
     assert bootstrap_ci([0.0, 1.0], n_boot=5000) == (0.0, 1.0)
+
+
+def test_difference_interval_and_exact_p_value_worked_by_hand():
+    # a = [1, 2, 3] vs b = [0, 0, 0]: the difference is 2. Of the C(6,3) = 20 ways to pick
+    # a's three seeds from the pool, only {1,2,3} and {0,0,0} give |difference| >= 2: p = 2/20.
+    diff, lo, hi = difference_ci([1, 2, 3], [0, 0, 0], n_boot=20_000)
+    assert diff == 2.0 and permutation_p([1, 2, 3], [0, 0, 0]) == pytest.approx(0.1)
+    # b is constant, so the interval is a's bootstrap mean: the sum of three draws from {1,2,3}
+    # is 3 (or 9) with probability 1/27 = 3.7% > 2.5%, so the 95% interval is [1, 3] exactly
+    assert (lo, hi) == (1.0, 3.0)
+    # a symmetric case: every relabelling is as extreme as the observed zero difference
+    assert permutation_p([0.2, 0.4], [0.4, 0.2]) == 1.0
+    # [0.5, 0.7] vs [0.1, 0.3]: picks {0.5,0.7} and {0.1,0.3} reach |0.4|, 2 of C(4,2) = 6
+    assert permutation_p([0.5, 0.7], [0.1, 0.3]) == pytest.approx(2 / 6)
+
+
+def test_permutation_p_with_sampled_relabellings_when_there_are_too_many():
+    # C(20, 10) = 184756 relabellings > 10000: sampled; only the two extreme ones reach |1|,
+    # so almost surely none of the 10000 draws does and p = (0 + 1) / 10001
+    assert permutation_p(np.ones(10), np.zeros(10), n_perm=10_000) == pytest.approx(1 / 10_001)
+    rng = np.random.default_rng(0)
+    same = permutation_p(rng.normal(size=10), rng.normal(size=10), n_perm=2000)
+    assert 0.05 < same <= 1.0
 
 
 def test_curve_summaries():

@@ -25,5 +25,6 @@ normalize_obs: true        # C: running mean/std, clipped at 10
 normalize_reward: true     # C: divide by the running std of the discounted return
 value_norm: false          # M: normalise the critic's targets (running mean/std)
 init_std: 1.0              # C: log std starts at 0
+squash: clip               # C: clip the sample to [-1, 1]; tanh: squash it (as REINFORCE)
 bootstrap_truncated: true  # S: at the time limit add gamma V(final obs) (CleanRL does not)
 bf16: false                # S: bfloat16 autocast for update passes (this CPU has AMX)

@@ -1,0 +1,86 @@
+"""What a job finds in its run directory when a study is run again: nothing (start),
+a finished run (skip it), or an interrupted one (resume it from its checkpoint).
+
+A run is the same run if its config is: `digest` hashes the resolved config without
+the keys that do not change results (threads, progress line, checkpoint spacing,
+the sweep's trial link).
+"""
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+from curriculum.run_dir import CHECKPOINT, RunDirError, load_checkpoint
+
+VOLATILE = ("resume", "progress", "checkpoint_every", "trial", "sim.nthread", "sim.torch_threads")
+DONE = ("finished", "failed", "pruned")  # a summary with one of these is final: rerunning repeats it
+
+
+def full_config(cfg) -> dict:
+    """The run's config (an ExperimentConfig) as plain data."""
+    return OmegaConf.to_container(OmegaConf.structured(cfg), resolve=True)
+
+
+def config_record(cfg) -> dict:
+    """The config (an ExperimentConfig or full_config's dict) without the volatile keys."""
+    tree = copy.deepcopy(cfg) if isinstance(cfg, dict) else full_config(cfg)
+    for key in VOLATILE:
+        *path, last = key.split(".")
+        node = tree
+        for p in path:
+            node = node.get(p, {})
+        node.pop(last, None)
+    return tree
+
+
+def digest(cfg) -> str:
+    return hashlib.sha256(json.dumps(config_record(cfg), sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def _differences(old: dict, new: dict, prefix: str = "") -> list:
+    out = []
+    for k in sorted(set(old) | set(new)):
+        a, b = old.get(k), new.get(k)
+        if isinstance(a, dict) and isinstance(b, dict):
+            out += _differences(a, b, f"{prefix}{k}.")
+        elif a != b:
+            out.append(f"{prefix}{k}: {a!r} -> {b!r}")
+    return out
+
+
+def previous(run_dir: Path, cfg):
+    """("start", None), ("skip", summary) or ("resume", checkpoint) for this job's run_dir.
+    A different config in the directory is an error naming the first differences; the
+    checkpoint's copy of the config is written back to .hydra/config.yaml, which Hydra
+    overwrote when the job started."""
+    run_dir = Path(run_dir)
+    summary_path, ck_path = run_dir / "summary.json", run_dir / CHECKPOINT
+    mine = digest(cfg)
+    summary = None
+    if summary_path.exists():
+        try:
+            summary = json.loads(summary_path.read_text())
+        except json.JSONDecodeError:
+            summary = None  # a damaged summary: the checkpoint decides
+    if summary and summary.get("status") in DONE and summary.get("config_digest") == mine:
+        return "skip", summary
+    checkpoint = load_checkpoint(run_dir) if ck_path.exists() else None
+    found = (checkpoint or {}).get("config_digest") or (summary or {}).get("config_digest")
+    if found is not None and found != mine:
+        if checkpoint is not None and "config" in checkpoint:
+            (run_dir / ".hydra").mkdir(exist_ok=True)
+            (run_dir / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(checkpoint["config"]))
+            changed = _differences(config_record(checkpoint["config"]), config_record(cfg))[:3]
+        else:
+            changed = []
+        raise RunDirError(f"{run_dir} holds a run with a different config ({'; '.join(changed) or 'digest '+found}); "
+                          "use another hydra.sweep.dir (or hydra.run.dir), or delete that run")
+    if checkpoint is not None:
+        return "resume", checkpoint
+    if summary is not None and summary.get("status") in DONE:
+        raise RunDirError(f"{summary_path} is from a run without a config digest; delete the run to redo it")
+    return "start", None

@@ -1,0 +1,147 @@
+"""The paper's studies (conf/experiment/): they compose and run at a tiny budget, and a
+study run again skips finished jobs, resumes a killed one exactly and starts missing ones."""
+import csv
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+from tests.cli import ROOT, run
+
+TINY = ["env.time_limit=0.5", "sim.num_envs=2", "eval.every=2", "eval.episodes=2", "progress=false"]
+
+
+def finished_jobs(sweep: Path):
+    jobs = {}
+    for s in sweep.glob("*/summary.json"):
+        jobs[s.parent.name] = json.loads(s.read_text())
+    return jobs
+
+
+@pytest.mark.parametrize("study,extra,conditions", [
+    ("paper_env1", ["seed=0", "curriculum.stages.train.episodes=3"], {("env1", "env1", "single")}),
+    ("paper_env2", ["seed=0", "curriculum.stages.train.episodes=3"],
+     {("env2", "shaped", "single"), ("env2", "sparse", "single")}),
+    ("paper_env3", ["seed=0", "curriculum=three_stage", "curriculum.stages.no_defenders.episodes=2",
+                    "curriculum.stages.one_defender.episodes=2", "curriculum.stages.two_defenders.episodes=2"],
+     {("env3", "shaped", "three_stage")}),
+    ("paper_env3", ["seed=0", "curriculum=none", "curriculum.stages.two_defenders.episodes=3"],
+     {("env3", "shaped", "none")}),
+])
+def test_each_study_composes_and_runs_end_to_end_at_a_tiny_budget(study, extra, conditions, tmp_path):
+    sweep = tmp_path / study
+    res = run(["-m", f"+experiment={study}", *TINY, *extra, f"hydra.sweep.dir={sweep}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    jobs = finished_jobs(sweep)
+    assert jobs and all(s["status"] == "finished" for s in jobs.values())
+    found = set()
+    for name in jobs:
+        cfg = (sweep / name / ".hydra" / "config.yaml").read_text()
+        found.add(tuple(line.split(": ")[1] for line in cfg.splitlines()
+                        if line.startswith("  name: ") and not line.startswith("    ")))
+    assert {c[:3] for c in found} == conditions  # env, reward, curriculum names (agent follows)
+
+
+def test_the_full_study_configs_sweep_five_seeds_per_condition():
+    from hydra import compose, initialize_config_dir
+
+    import importlib
+    importlib.import_module("run")
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        for study, conditions in (("paper_env1", 1), ("paper_env2", 2), ("paper_env3", 2)):
+            cfg = compose(config_name="config", overrides=[f"+experiment={study}"], return_hydra_config=True)
+            params = cfg.hydra.sweeper.params
+            assert params.seed == "range(5)"
+            assert len([k for k in params if k != "seed"]) == (conditions > 1)
+            assert cfg.hydra.sweep.dir == f"runs/studies/{study}"
+    assert cfg.curriculum.name == "three_stage"
+    assert sum(s.episodes for s in cfg.curriculum.stages.values()) == 30000  # none has 30000 as well
+
+
+def rows(path):
+    with open(path) as f:
+        return [{k: v for k, v in r.items() if k != "wall_seconds"} for r in csv.DictReader(f)]
+
+
+def digests(d: Path):
+    return {n: hashlib.sha256((d / n).read_bytes()).hexdigest()
+            for n in ("metrics.csv", "eval.csv", "stages.json", "summary.json", "updates.csv")}
+
+
+STUDY = ["-m", "+experiment=paper_env2", "reward=sparse", "env.time_limit=1.0", "sim.num_envs=4",
+         "curriculum.stages.train.episodes=12", "eval.every=4", "eval.episodes=2", "checkpoint_every=4",
+         "progress=false", "sim.nthread=1"]
+
+
+def test_a_killed_study_run_again_skips_finished_jobs_resumes_the_killed_one_and_runs_the_rest(tmp_path):
+    sweep = tmp_path / "study"
+    cmd = [sys.executable, "run.py", *STUDY, "seed=0,1,2", f"hydra.sweep.dir={sweep}"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, env={**os.environ, "MUJOCO_GL": "disable"},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 300
+    killed_job = None
+    while time.time() < deadline and killed_job is None:  # kill mid-job, after a mid-stage checkpoint
+        for ck in sweep.glob("*seed=1*/checkpoints/last.pt"):
+            try:
+                state = torch.load(ck, weights_only=False)
+            except Exception:
+                continue
+            if state["mid_stage"] and not (ck.parent.parent / "summary.json").exists():
+                killed_job = ck.parent.parent
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert killed_job is not None, "the study ended before it could be killed mid-job"
+    first = next(sweep.glob("*seed=0*"))
+    assert json.loads((first / "summary.json").read_text())["status"] == "finished"
+    before = digests(first)
+    assert not list(sweep.glob("*seed=2*/summary.json"))
+    assert len(rows(killed_job / "metrics.csv")) < 12
+
+    # the same study again, now with the joblib launcher: both launchers continue a study
+    res = run([*STUDY, "seed=0,1,2", f"hydra.sweep.dir={sweep}", "hydra/launcher=joblib",
+               "hydra.launcher.n_jobs=2"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert digests(first) == before  # finished: untouched
+    jobs = finished_jobs(sweep)
+    assert len(jobs) == 3 and all(s["status"] == "finished" for s in jobs.values())
+    resumed = rows(killed_job / "metrics.csv")
+    assert [int(r["episode"]) for r in resumed] == list(range(1, 13))  # none lost, none twice
+    # and exactly the rows of the same job never interrupted
+    ref = tmp_path / "reference"
+    res = run([*STUDY, "seed=1", f"hydra.sweep.dir={ref}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    reference = next(ref.glob("*seed=1*"))
+    assert resumed == rows(reference / "metrics.csv")
+    assert rows(killed_job / "eval.csv") == rows(reference / "eval.csv")
+    assert rows(killed_job / "updates.csv") == rows(reference / "updates.csv")
+
+
+def test_a_study_whose_config_changed_refuses_the_old_job_and_keeps_its_files(tmp_path):
+    sweep = tmp_path / "study"
+    res = run([*STUDY, "seed=0", f"hydra.sweep.dir={sweep}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    job = next(sweep.glob("*seed=0*"))
+    before, config = digests(job), (job / ".hydra" / "config.yaml").read_text()
+    # the same job name, but the study's own yaml now evaluates differently
+    conf = tmp_path / "conf" / "experiment"
+    conf.mkdir(parents=True)
+    text = (ROOT / "conf" / "experiment" / "paper_env2.yaml").read_text()
+    (conf / "paper_env2b.yaml").write_text(text.replace("eval: {every: 500, episodes: 32}",
+                                                        "eval: {every: 500, episodes: 32, greedy: true}"))
+    res = run([*[a.replace("paper_env2", "paper_env2b") for a in STUDY], "seed=0", f"hydra.sweep.dir={sweep}",
+               "--config-dir", str(tmp_path / "conf")])
+    assert res.returncode != 0
+    assert "holds a run with a different config (eval.greedy: False -> True)" in res.stderr
+    assert digests(job) == before
+    assert (job / ".hydra" / "config.yaml").read_text() != ""  # restored from the checkpoint
+    from omegaconf import OmegaConf
+    assert OmegaConf.load(job / ".hydra" / "config.yaml").eval.greedy is False
+    assert OmegaConf.load(job / ".hydra" / "config.yaml").eval == OmegaConf.create(config).eval
