@@ -22,6 +22,10 @@ from agents.networks import ACTIVATIONS, PerAttacker, RunningNorm, mlp
 from envs.config import ConfigError
 
 OPTIMIZERS = {"rmsprop": torch.optim.RMSprop, "adam": torch.optim.Adam, "sgd": torch.optim.SGD}
+# N environments end episodes at different times, so an episode's early steps were taken by a
+# policy many updates older than the one that learns from them. truncated_is weights each
+# step's term by min(1, pi_now / pi_behaviour) (IMPALA's truncation), which undoes that.
+OFF_POLICY = ("none", "truncated_is")
 
 
 @dataclass
@@ -41,6 +45,7 @@ class ReinforceConfig:
     shared_policy: bool = True
     normalize_obs: bool = True
     normalize_advantage: bool = False
+    off_policy: str = "none"
     episodes_per_update: int = 1
     max_grad_norm: float = 10.0
     bf16: bool = False
@@ -60,13 +65,14 @@ class Reinforce(Agent):
     """The batched REINFORCE agent: act, record steps, finish episodes, update."""
 
     stats_keys = ("policy_loss", "value_loss", "std", "advantage_std", "return_mean",
-                  "policy_grad_norm", "value_grad_norm", "episodes")
+                  "policy_grad_norm", "value_grad_norm", "episodes", "behaviour_kl", "is_weight")
 
     @staticmethod
     def validate(cfg: ReinforceConfig) -> None:
         one_of(cfg, "activation", ACTIVATIONS)
         one_of(cfg, "policy_optimizer", OPTIMIZERS)
         one_of(cfg, "value_optimizer", OPTIMIZERS)
+        one_of(cfg, "off_policy", OFF_POLICY)
         if not 0.0 <= cfg.gamma <= 1.0:
             raise ConfigError(f"agent.gamma={cfg.gamma}: must be in [0, 1]")
         positive(cfg, "policy_lr", "value_lr", "init_std", "episodes_per_update", "max_grad_norm")
@@ -99,7 +105,7 @@ class Reinforce(Agent):
         self.num_envs, self.max_steps = num_envs, max_steps
         self.buf = None  # allocated on the first step, when shapes are known
         self.cursor = np.zeros(num_envs, int)
-        self.pending = []  # finished episodes: (obs (T, A, D), u (T, A, act), returns (T,))
+        self.pending = []  # finished episodes: (obs (T, A, D), u (T, A, act), returns (T,), logp (T, A))
         self.last = None  # (normalised obs, u) of the latest act()
 
     def parameters(self):
@@ -114,34 +120,40 @@ class Reinforce(Agent):
         return self.norm(obs) if self.cfg.normalize_obs else np.asarray(obs, np.float32)
 
     @torch.no_grad()
-    def _sample(self, x: np.ndarray, greedy: bool, rng) -> np.ndarray:
+    def _sample(self, x: np.ndarray, greedy: bool, rng):
+        """(u, log-density of u without the tanh term, which cancels in ratios)."""
         mean = self.policy_net(torch.from_numpy(x)).numpy()
         if greedy:
-            return mean
-        std = self._std(x.shape[1]).numpy()
-        return mean + std * rng.standard_normal(mean.shape, dtype=np.float32)
+            return mean, None
+        log_std = self.log_std.detach().numpy()
+        log_std = np.broadcast_to(log_std, mean.shape[1:]) if log_std.shape[0] == 1 else log_std
+        z = rng.standard_normal(mean.shape, dtype=np.float32)
+        logp = (-0.5 * z ** 2 - log_std - 0.5 * np.log(2 * np.pi)).sum(-1)
+        return mean + np.exp(log_std) * z, logp
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         if self.cfg.normalize_obs:
             self.norm.update(obs)
         x = self._normalised(obs)
-        u = self._sample(x, False, self.rng)
-        self.last = (x, u)
+        u, logp = self._sample(x, False, self.rng)
+        self.last = (x, u, logp)
         return np.tanh(u)
 
     def policy(self, obs: np.ndarray, greedy: bool, rng) -> np.ndarray:
-        return np.tanh(self._sample(self._normalised(obs), greedy, rng))
+        return np.tanh(self._sample(self._normalised(obs), greedy, rng)[0])
 
     # --- recording --------------------------------------------------------------
     def step(self, tr: Transition):
-        x, u = self.last
+        x, u, logp = self.last
         if self.buf is None:
             shape = (self.max_steps, self.num_envs)
             self.buf = {"obs": np.zeros(shape + x.shape[1:], np.float32),
-                        "u": np.zeros(shape + u.shape[1:], np.float32), "reward": np.zeros(shape)}
+                        "u": np.zeros(shape + u.shape[1:], np.float32),
+                        "logp": np.zeros(shape + logp.shape[1:], np.float32), "reward": np.zeros(shape)}
         envs = np.arange(self.num_envs)
         self.buf["obs"][self.cursor, envs] = x
         self.buf["u"][self.cursor, envs] = u
+        self.buf["logp"][self.cursor, envs] = logp
         self.buf["reward"][self.cursor, envs] = tr.reward
         self.cursor += 1
         for i in np.flatnonzero(tr.done):
@@ -157,7 +169,8 @@ class Reinforce(Agent):
         for t in range(T - 1, -1, -1):
             g = rewards[t] + self.cfg.gamma * g
             returns[t] = g
-        self.pending.append((self.buf["obs"][:T, i].copy(), self.buf["u"][:T, i].copy(), returns))
+        self.pending.append((self.buf["obs"][:T, i].copy(), self.buf["u"][:T, i].copy(), returns,
+                             self.buf["logp"][:T, i].copy()))
         self.cursor[i] = 0
 
     def end_stage(self):
@@ -173,14 +186,21 @@ class Reinforce(Agent):
         u = torch.from_numpy(np.concatenate([p[1] for p in self.pending]))
         ret = torch.as_tensor(np.concatenate([p[2] for p in self.pending]), dtype=torch.float32)
         ret = ret[:, None].expand(-1, x.shape[1])  # the team reward: same return for each attacker
+        behaviour = torch.from_numpy(np.concatenate([p[3] for p in self.pending]))
         episodes = len(self.pending)
         self.pending = []
         value = self.value_net(x).squeeze(-1).float()  # .float(): bf16 autocast ends at the nets
         mean = self.policy_net(x).float()
-        logp = tanh_log_prob(u, mean, self._std(x.shape[1]))
+        std = self._std(x.shape[1])
+        logp = tanh_log_prob(u, mean, std)
         advantage = (ret - value).detach()
         if self.cfg.normalize_advantage and advantage.numel() > 1:
             advantage = (advantage - advantage.mean()) / (advantage.std() + 1e-8)
+        with torch.no_grad():  # how far the acting policies were from this one
+            log_ratio = torch.distributions.Normal(mean, std, validate_args=False).log_prob(u).sum(-1) - behaviour
+            weight = log_ratio.exp().clamp(max=1.0)
+        if self.cfg.off_policy == "truncated_is":
+            advantage = advantage * weight
         policy_loss = -(logp * advantage).mean()
         value_loss = ((ret - value) ** 2).mean()
         grads = {}
@@ -194,7 +214,8 @@ class Reinforce(Agent):
         return {"policy_loss": float(policy_loss.detach()), "value_loss": float(value_loss.detach()),
                 "std": float(self.log_std.detach().exp().mean()), "advantage_std": float(advantage.std()),
                 "return_mean": float(ret.mean()), "policy_grad_norm": grads["policy"],
-                "value_grad_norm": grads["value"], "episodes": episodes}
+                "value_grad_norm": grads["value"], "episodes": episodes,
+                "behaviour_kl": float(-log_ratio.mean()), "is_weight": float(weight.mean())}
 
     # --- checkpointing ----------------------------------------------------------
     def state_dict(self) -> dict:

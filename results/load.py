@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import csv
+import gzip
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,9 +40,11 @@ class Run:
 
 
 def read_csv(path: Path) -> List[dict]:
-    if not path.exists():
+    """path, or its gzip copy path.gz (published results, results/publish.py)."""
+    gz = path.with_name(path.name + ".gz")
+    if not path.exists() and not gz.exists():
         return []
-    with open(path, newline="") as f:
+    with (open(path, newline="") if path.exists() else gzip.open(gz, "rt", newline="")) as f:
         return [{k: _number(v) for k, v in row.items()} for row in csv.DictReader(f)]
 
 

@@ -13,6 +13,7 @@ learn_std: true           # false: keep init_std fixed
 shared_policy: true       # false: one policy and value network per attacker
 normalize_obs: true       # running mean/std of observations before the networks
 normalize_advantage: false # true: advantages scaled to mean 0, std 1 in each update
+off_policy: none           # truncated_is: weight each step by min(1, pi_now / pi_acting) (see agents/reinforce.py)
 episodes_per_update: 1    # update once this many episodes have ended (all of them in one batch)
 max_grad_norm: 10.0
 bf16: false               # bfloat16 autocast for the update's forward passes (AMX on this CPU)

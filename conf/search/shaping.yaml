@@ -2,7 +2,7 @@
 # Tune the shaping magnitudes: python run.py -m search=shaping [hydra.sweeper.n_trials=...]
 # Search spaces are Hydra's override grammar: interval(a,b) float, range(a,b,step) int,
 # choice(a,b) categorical, tag(log, ...) log scale. Override one on the command line,
-# e.g. 'hydra.sweeper.params.reward.terms.first_touch.weight=interval(0,5)'.
+# e.g. 'reward.terms.first_touch.weight=interval(0,5)' (a plain override replaces the preset's space).
 defaults:
   - override /hydra/sweeper: optuna
 

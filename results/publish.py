@@ -1,0 +1,56 @@
+"""Copy a study's compact results into the repository: python -m results.publish SRC DST
+
+For every run directory below SRC (a sweep or study dir), DST/<the run's path below SRC>/
+gets .hydra/config.yaml (and overrides.yaml), summary.json, stages.json, eval.csv,
+trial.json if any, and metrics.csv and updates.csv gzip-compressed (compare.py reads
+the .gz files as they are). Checkpoints and logs are left out. Runs without a
+summary.json (still running or killed) are copied too, so a table of a study in
+progress says which jobs are unfinished; run it again to refresh.
+"""
+from __future__ import annotations
+
+import argparse
+import gzip
+import shutil
+import sys
+from pathlib import Path
+
+COPY = (".hydra/config.yaml", ".hydra/overrides.yaml", "summary.json", "stages.json", "eval.csv", "trial.json")
+COMPRESS = ("metrics.csv", "updates.csv")
+
+
+def publish(src: Path, dst: Path) -> list:
+    runs = sorted(c.parent.parent for c in src.rglob(".hydra/config.yaml"))
+    if not runs:
+        raise SystemExit(f"publish: error: {src}: no run directories in it")
+    for run in runs:
+        out = dst / run.relative_to(src)
+        for name in COPY:
+            if (run / name).exists():
+                (out / name).parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(run / name, out / name)
+        stale = out / "summary.json"
+        if not (run / "summary.json").exists() and stale.exists():
+            stale.unlink()  # the run was restarted since the last publish
+        for name in COMPRESS:
+            if (run / name).exists():
+                with open(run / name, "rb") as f, gzip.GzipFile(out / f"{name}.gz", "wb", mtime=0) as g:
+                    shutil.copyfileobj(f, g)
+    return runs
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m results.publish", description=__doc__.splitlines()[0])
+    p.add_argument("src", type=Path)
+    p.add_argument("dst", type=Path)
+    args = p.parse_args(argv)
+    if not args.src.is_dir():
+        print(f"publish: error: {args.src}: no such directory", file=sys.stderr)
+        return 2
+    runs = publish(args.src, args.dst)
+    print(f"published {len(runs)} runs from {args.src} to {args.dst}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
