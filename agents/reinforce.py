@@ -40,13 +40,14 @@ class ReinforceConfig:
     value_optimizer: str = "adam"
     policy_lr: float = 1e-4
     value_lr: float = 1e-3
-    init_std: float = 0.6
+    init_std: float = 1.0
+    orthogonal_init: bool = False
     learn_std: bool = True
     shared_policy: bool = True
     normalize_obs: bool = True
-    normalize_advantage: bool = False
-    off_policy: str = "none"
-    episodes_per_update: int = 1
+    normalize_advantage: bool = True
+    off_policy: str = "truncated_is"
+    episodes_per_update: int = 4
     max_grad_norm: float = 10.0
     bf16: bool = False
 
@@ -83,8 +84,12 @@ class Reinforce(Agent):
         self.validate(cfg)
         torch.manual_seed(seed)
         n = 1 if cfg.shared_policy else num_attackers
-        self.policy_net = PerAttacker(lambda: mlp([obs_dim, *cfg.policy_hidden, act_dim], cfg.activation), n)
-        self.value_net = PerAttacker(lambda: mlp([obs_dim, *cfg.value_hidden, 1], cfg.activation), n)
+        # orthogonal_init: CleanRL's (gain 0.01 on the policy's output), so the first policy's mean
+        # is near 0 everywhere and it explores without a bias; else torch's default
+        gains = (0.01, 1.0) if cfg.orthogonal_init else (None, None)
+        self.policy_net = PerAttacker(lambda: mlp([obs_dim, *cfg.policy_hidden, act_dim], cfg.activation,
+                                                  gains[0]), n)
+        self.value_net = PerAttacker(lambda: mlp([obs_dim, *cfg.value_hidden, 1], cfg.activation, gains[1]), n)
         self.log_std = nn.Parameter(torch.full((n, act_dim), float(np.log(cfg.init_std))),
                                     requires_grad=cfg.learn_std)
         self.norm = RunningNorm((obs_dim,))

@@ -145,3 +145,33 @@ def test_a_study_whose_config_changed_refuses_the_old_job_and_keeps_its_files(tm
     from omegaconf import OmegaConf
     assert OmegaConf.load(job / ".hydra" / "config.yaml").eval.greedy is False
     assert OmegaConf.load(job / ".hydra" / "config.yaml").eval == OmegaConf.create(config).eval
+
+
+def test_published_results_compare_exactly_like_the_run_directories(tmp_path):
+    sweep, pub = tmp_path / "study", tmp_path / "published"
+    res = run(["-m", "+experiment=paper_env2", *TINY, "seed=0,1", "curriculum.stages.train.episodes=4",
+               f"hydra.sweep.dir={sweep}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    from results.publish import publish
+    assert len(publish(sweep, pub)) == 4
+    assert not list(pub.rglob("*.pt")) and list(pub.rglob("metrics.csv.gz"))
+    tables = []
+    for d in (sweep, pub):
+        res = subprocess.run([sys.executable, "compare.py", str(d), "--baseline", "reward=sparse",
+                              "--out", str(tmp_path / f"cmp_{d.name}")], cwd=ROOT, capture_output=True, text=True)
+        assert res.returncode == 0, res.stderr[-2000:]
+        tables.append((tmp_path / f"cmp_{d.name}" / "results.csv").read_text())
+        assert (tmp_path / f"cmp_{d.name}" / "rewards.png").exists()
+    assert tables[0] == tables[1]
+    assert "diff_final_p" in tables[0]
+
+
+def test_compare_reads_the_committed_paper_results_as_they_are(tmp_path):
+    studies = sorted(p for p in (ROOT / "docs" / "results").iterdir() if p.is_dir())
+    assert studies, "docs/results holds the published studies"
+    for study in studies:
+        res = subprocess.run([sys.executable, "compare.py", str(study), "--no-plots", "--out", str(tmp_path / study.name)],
+                             cwd=ROOT, capture_output=True, text=True)
+        assert res.returncode == 0, res.stderr[-2000:]
+        rows_ = list(csv.DictReader(open(tmp_path / study.name / "results.csv")))
+        assert rows_ and all(int(r["seeds"]) >= 1 for r in rows_)
