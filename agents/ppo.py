@@ -151,9 +151,10 @@ class PPO(Agent):
         if self.cfg.normalize_obs:
             self.obs_norm.update(obs)
         x = self._normalised(obs)
-        mean, std = self.actor(x), self._std(x.shape[1])
-        u = mean + std * torch.from_numpy(self.rng.standard_normal(mean.shape, dtype=np.float32))
-        logp = torch.distributions.Normal(mean, std, validate_args=False).log_prob(u).sum(-1)
+        mean, log_std = self.actor(x), self.log_std.expand(x.shape[1], -1) if len(self.log_std) == 1 else self.log_std
+        z = torch.from_numpy(self.rng.standard_normal(mean.shape, dtype=np.float32))
+        u = mean + log_std.exp() * z
+        logp = (-0.5 * z ** 2 - log_std - 0.5 * np.log(2 * np.pi)).sum(-1)  # Normal(mean, std) at u
         self.last = (x, u, logp, self._value(x))
         return SQUASH[self.cfg.squash](u.numpy())
 

@@ -6,6 +6,7 @@ defaults:
   - curriculum: three_stage
   - agent: reinforce
   - sim: batch
+  - logger: csv           # logger=tensorboard adds TensorBoard files (conf/logger/)
   - _self_
   - search: null          # a tuning preset for hydra/sweeper=optuna: -m search=shaping (conf/search/)
 

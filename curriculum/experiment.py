@@ -7,6 +7,7 @@ from typing import Any, Dict, Optional
 from agents import agent_config
 from curriculum.stages import CurriculumConfig, validate_curriculum
 from envs.config import ConfigError, EnvConfig, SimConfig, validate_env, validate_sim
+from loggers.base import LoggerConfig, validate_logger
 from rewards import RewardConfig
 
 OBJECTIVES = ("auto", "eval", "train")
@@ -36,6 +37,7 @@ class ExperimentConfig:
     agent: Dict[str, Any] = field(default_factory=lambda: {"name": "reinforce"})
     sim: SimConfig = field(default_factory=SimConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
+    logger: LoggerConfig = field(default_factory=LoggerConfig)
     trial: TrialConfig = field(default_factory=TrialConfig)
     seed: int = 0
     checkpoint_every: int = 1000  # training episodes between checkpoints (and at each stage end)
@@ -48,6 +50,7 @@ def validate(cfg: ExperimentConfig) -> ExperimentConfig:
     validate_env(cfg.env)
     validate_sim(cfg.sim)
     agent_config(cfg.agent)
+    validate_logger(cfg.logger)
     validate_curriculum(cfg.curriculum, cfg.env)
     if cfg.objective not in OBJECTIVES:
         raise ConfigError(f"objective={cfg.objective!r}: allowed {', '.join(OBJECTIVES)}")

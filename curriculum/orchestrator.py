@@ -21,9 +21,10 @@ from agents import Transition, make_agent
 from curriculum.experiment import ExperimentConfig
 from curriculum.promotion import Promotion
 from curriculum.restart import digest, full_config
-from curriculum.run_dir import CsvLog, RunDirError, save_checkpoint, write_json
+from curriculum.run_dir import CsvLog, RunDirError, read_rows, save_checkpoint, write_json
 from curriculum.stages import stage_env
 from envs import layout, make_vec_env
+from loggers import make_logger
 from rewards import Reward, RewardConfig
 
 CHECKPOINT_FORMAT = 2  # 2: agents behind agents/base.py
@@ -106,6 +107,10 @@ class Orchestrator:
         self.updates = CsvLog(self.run_dir / "updates.csv", ["update", "episode", "env_steps",
                                                              *self.agent.stats_keys],
                               keep_rows=self.state["updates"])
+        self.log = make_logger(cfg.logger, self.run_dir, [(n, s.window) for n, s in self.stages],
+                               _flat(full_config(cfg)))
+        if checkpoint is not None:  # the view again from the rows the checkpoint kept
+            self.log.rebuild(*(read_rows(self.run_dir / f) for f in ("metrics.csv", "eval.csv", "updates.csv")))
         self.planned = sum(s.episodes if s.episodes is not None else s.max_episodes for _, s in self.stages)
         self.progress = Progress(cfg.progress, self.planned)
 
@@ -127,6 +132,7 @@ class Orchestrator:
         if reason:
             summary["reason"] = reason
         write_json(self.run_dir / "summary.json", summary)
+        self.log.close(summary)
         if status == "failed":
             raise TrainingError(reason)
         return summary
@@ -211,6 +217,7 @@ class Orchestrator:
         for t in self.terms:
             row[f"r_{t}"] = float(per_term.get(t, 0.0))
         self.metrics.write(row)
+        self.log.episode(row)
 
     def _check(self, stats) -> None:
         """After an update (stats not None): log it; stop on a non-finite loss or parameter."""
@@ -218,8 +225,9 @@ class Orchestrator:
             return
         st = self.state
         st["updates"] += 1
-        self.updates.write({"update": st["updates"], "episode": st["episodes"], "env_steps": st["env_steps"],
-                            **stats})
+        row = {"update": st["updates"], "episode": st["episodes"], "env_steps": st["env_steps"], **stats}
+        self.updates.write(row)
+        self.log.update(row)
         bad = {k: v for k, v in stats.items() if k.endswith("loss") and not np.isfinite(v)}
         if bad or not self.agent.finite():
             losses = ", ".join(f"{k} {v}" for k, v in stats.items() if k.endswith("loss"))
@@ -250,10 +258,11 @@ class Orchestrator:
         rate = float(success.mean())
         st["evals"] += 1
         st["last_eval"] = rate
-        self.evals.write({"eval": k, "episode": st["episodes"], "stage": si, "stage_name": name,
-                          "final_stage_episode": stage_episodes if final else 0, "env_steps": st["env_steps"],
-                          "success_rate": rate, "mean_return": float(ret.mean()),
-                          "mean_length": float(length.mean())})
+        row = {"eval": k, "episode": st["episodes"], "stage": si, "stage_name": name,
+               "final_stage_episode": stage_episodes if final else 0, "env_steps": st["env_steps"],
+               "success_rate": rate, "mean_return": float(ret.mean()), "mean_length": float(length.mean())}
+        self.evals.write(row)
+        self.log.evaluation(row)
         self.evals.flush()
         if self.report is not None:  # at the scheduled point k * eval.every, the same steps in every trial
             self.report(cfg.eval.every * (st["episodes"] // cfg.eval.every), rate)
@@ -288,3 +297,14 @@ class Orchestrator:
                 "last_eval_success_rate": st["last_eval"], "episodes": st["episodes"],
                 "env_steps": st["env_steps"], "wall_seconds": round(time.time() - self.t0, 2),
                 "stages": st["stage_log"], "seed": self.cfg.seed, "config_digest": self.digest}
+
+
+def _flat(tree, prefix: str = "") -> dict:
+    """Nested config -> {"a.b": value} (lists as text), for hparams."""
+    out = {}
+    for k, v in tree.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = str(v) if isinstance(v, list) or v is None else v
+    return out

@@ -68,6 +68,14 @@ class CsvLog:
         self.f.close()
 
 
+def read_rows(path: Path) -> List[dict]:
+    """A CSV file's rows as dicts of text (none if it does not exist)."""
+    if not path.exists():
+        return []
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
 def save_checkpoint(run_dir: Path, state: dict) -> None:
     buf = io.BytesIO()
     torch.save(state, buf)

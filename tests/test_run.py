@@ -90,9 +90,18 @@ def test_a_ppo_run_writes_its_updates_and_differs_from_reinforce(tiny_run, tiny_
     assert without_wall(rows(ppo / "metrics.csv")) != without_wall(rows(ref / "metrics.csv"))
 
 
-@pytest.mark.parametrize("agent", ["reinforce", "ppo"])
-def test_kill_and_resume_matches_the_uninterrupted_run_row_for_row(agent, tiny_run, tiny_ppo_run, tmp_path):
+def tensorboard_scalars(run_dir: Path) -> dict:
+    """tag -> [(step, value)] as TensorBoard's own reader sees the run's event files."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    acc = EventAccumulator(str(run_dir / "tensorboard"), size_guidance={"scalars": 0})
+    acc.Reload()
+    return {tag: [(e.step, e.value) for e in acc.Scalars(tag)] for tag in acc.Tags()["scalars"]}
+
+
+@pytest.mark.parametrize("agent,logger", [("reinforce", "csv"), ("ppo", "csv"), ("reinforce", "tensorboard")])
+def test_kill_and_resume_matches_the_uninterrupted_run_row_for_row(agent, logger, tiny_run, tiny_ppo_run, tmp_path):
     ref, extra = (tiny_run[0], []) if agent == "reinforce" else (tiny_ppo_run[0], PPO)
+    extra = extra + [f"logger={logger}"]
     out = tmp_path / "killed"
     env = {**os.environ, "MUJOCO_GL": "disable"}
     proc = subprocess.Popen([sys.executable, "run.py", *TINY, *extra, f"hydra.run.dir={out}"], cwd=ROOT, env=env,
@@ -117,6 +126,19 @@ def test_kill_and_resume_matches_the_uninterrupted_run_row_for_row(agent, tiny_r
     assert rows(out / "eval.csv") == rows(ref / "eval.csv")
     assert rows(out / "updates.csv") == rows(ref / "updates.csv")
     assert json.loads((out / "stages.json").read_text()) == json.loads((ref / "stages.json").read_text())
+    if logger == "tensorboard":  # the view holds every row once, as the CSV files after the resume
+        tb, metrics = tensorboard_scalars(out), rows(out / "metrics.csv")
+        assert tb["train/success"] == [(i, float(r["success"])) for i, r in enumerate(metrics, 1)]
+        assert [s for s, _ in tb["curriculum/stage"]] == list(range(1, 31))
+        assert [v for _, v in tb["curriculum/stage"]] == [float(r["stage"]) for r in metrics]
+        assert [s for s, _ in tb["eval/success_rate"]] == [int(e["episode"]) for e in rows(out / "eval.csv")]
+        n_updates = len(rows(out / "updates.csv"))
+        assert [s for s, _ in tb["agent/policy_loss"]] == list(range(1, n_updates + 1))
+        for tag in ("train/return", "train/shaping", "train/extrinsic", "train/length",
+                    "curriculum/success_over_window", "eval/success_rate_final_stage", "agent/std"):
+            steps = [s for s, _ in tb[tag]]
+            assert steps == sorted(set(steps)), f"{tag}: a step twice"
+        assert "perf/env_steps_per_s" in tb or len(metrics) < 100
 
 
 def snapshot(d: Path):
