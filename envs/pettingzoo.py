@@ -1,0 +1,116 @@
+"""stepwise's scenarios as a PettingZoo ParallelEnv, for MARL libraries that speak it.
+
+    from envs.pettingzoo import parallel_env
+    env = parallel_env(env="env3", defenders=1, reward="shaped")
+    obs, infos = env.reset(seed=0)
+    while env.agents:
+        obs, rewards, terminations, truncations, infos = env.step(
+            {a: env.action_space(a).sample() for a in env.agents})
+
+One agent per attacker ("attacker_0", "attacker_1"), observations the 77-number layout
+of envs/layout.py (float32), actions in [-1, 1]^3. Both receive the team reward of the
+chosen preset (conf/reward/). An episode *terminates* on a goal, an own goal or (with
+ball_out=end) the ball leaving the field, and is *truncated* at the time limit. It runs
+on the composer backend (the reference), one environment.
+"""
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import numpy as np
+from gymnasium import spaces
+from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+from pettingzoo import ParallelEnv
+
+from envs import layout
+from envs.composer_backend import ComposerScenario
+from envs.config import ConfigError, EnvConfig, validate_env
+from envs.events import combine
+from rewards import Reward, RewardConfig
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+
+
+def _preset(group: str, name: str, schema, overrides=None):
+    """conf/<group>/<name>.yaml with `overrides` (nested dicts), typed by `schema`."""
+    path = CONF / group / f"{name}.yaml"
+    if not path.exists():
+        known = ", ".join(sorted(p.stem for p in (CONF / group).glob("*.yaml")))
+        raise ConfigError(f"{group}={name!r}: no such preset; known: {known}")
+    base = OmegaConf.merge(OmegaConf.structured(schema), OmegaConf.load(path))
+    for key in overrides or {}:
+        if key not in base:
+            raise ConfigError(f"{group}.{key}: the scenario has no option {key!r}; it has: {', '.join(base)}")
+    try:
+        return OmegaConf.to_object(OmegaConf.merge(base, overrides or {}))
+    except OmegaConfBaseException as e:
+        raise ConfigError(f"{group}.{getattr(e, 'full_key', '?')}: {str(e).splitlines()[0]}") from None
+
+
+class SoccerParallelEnv(ParallelEnv):
+    metadata = {"name": "stepwise_soccer_v0", "render_modes": ["rgb_array"], "render_fps": 40}
+
+    def __init__(self, env: str = "env3", defenders: int = None, reward: str = "shaped",
+                 render_mode: str = None, **overrides):
+        if defenders is not None:
+            overrides["defenders"] = defenders
+        self.cfg = validate_env(_preset("env", env, EnvConfig, overrides))
+        self.reward = Reward(_preset("reward", reward, RewardConfig))
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ConfigError(f"render_mode={render_mode!r}: allowed None, rgb_array")
+        self.render_mode = render_mode
+        self.possible_agents = [f"attacker_{i}" for i in range(2)]
+        self.agents = []
+        self.scenario = ComposerScenario(self.cfg, 0)
+
+    @functools.lru_cache(maxsize=None)
+    def observation_space(self, agent):
+        dim = layout.obs_dim(self.cfg.max_defenders)
+        return spaces.Box(-np.inf, np.inf, (dim,), np.float32)
+
+    @functools.lru_cache(maxsize=None)
+    def action_space(self, agent):
+        return spaces.Box(-1.0, 1.0, (3,), np.float32)
+
+    def _obs(self, obs: np.ndarray) -> dict:
+        return {a: obs[i].astype(np.float32) for i, a in enumerate(self.possible_agents)}
+
+    def reset(self, seed=None, options=None):
+        if seed is not None:  # start positions come from the task's Generator, physics noise from composer's
+            self.scenario.task.rng = np.random.default_rng(seed)
+            self.scenario.env.random_state.seed(seed)
+        self.agents = list(self.possible_agents)
+        obs = self.scenario.reset()
+        return self._obs(obs), {a: {} for a in self.agents}
+
+    def step(self, actions):
+        act = np.stack([np.asarray(actions.get(a, np.zeros(3)), np.float64) for a in self.possible_agents])
+        touched_before = self.scenario.touched[None].copy()
+        obs, raw = self.scenario.step(act)
+        ev = combine(self.cfg, raw["touch"][None], touched_before, np.array([raw["goal"]]),
+                     np.array([raw["own_goal"]]), np.array([raw["ball_out"]]), np.array([self.scenario.steps]))
+        self.scenario.touched = ev.touched[0].copy()
+        reward = float(self.reward(ev).sum(1)[0])
+        info = {"success": bool(ev.success[0]), "touched": ev.touched[0].tolist(), "goal": bool(ev.goal[0])}
+        agents = self.agents
+        out = (self._obs(obs), {a: reward for a in agents}, {a: bool(ev.terminated[0]) for a in agents},
+               {a: bool(ev.timeout[0]) for a in agents}, {a: dict(info) for a in agents})
+        if ev.done[0]:
+            self.agents = []
+        return out
+
+    def render(self):
+        if self.render_mode is None:
+            return None
+        return self.scenario.physics.render(height=240, width=320, camera_id=-1)
+
+    def close(self):
+        self.scenario.env.close()
+
+
+def parallel_env(env: str = "env3", defenders: int = None, reward: str = "shaped", render_mode: str = None,
+                 **overrides) -> SoccerParallelEnv:
+    """A scenario preset (conf/env/<env>.yaml) with `defenders` and any env option overridden."""
+    return SoccerParallelEnv(env=env, defenders=defenders, reward=reward, render_mode=render_mode, **overrides)

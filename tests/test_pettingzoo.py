@@ -1,0 +1,54 @@
+"""envs/pettingzoo.py: PettingZoo's own API and seed tests, and its termination/truncation."""
+import numpy as np
+import pytest
+from pettingzoo.test import parallel_api_test, parallel_seed_test
+
+from envs.config import ConfigError
+from envs.pettingzoo import parallel_env
+from tests.scripted import FORWARD
+
+
+def fixed(x, y, h=0.0):
+    return {"x": [x, x], "y": [y, y], "heading": [h, h]}
+
+
+def test_pettingzoos_parallel_api_test_passes():
+    parallel_api_test(parallel_env(env="env3", defenders=1, time_limit=1.0), num_cycles=100)
+
+
+def test_pettingzoos_seed_test_passes_and_seeds_decide_the_start():
+    parallel_seed_test(lambda: parallel_env(env="env3", defenders=2, time_limit=1.0), num_cycles=50)
+    env = parallel_env(env="env3", defenders=2)
+    a, b, c = (env.reset(seed=s)[0]["attacker_0"] for s in (1, 1, 2))
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+def test_a_time_limit_truncates_and_a_goal_terminates_with_the_team_reward():
+    env = parallel_env(env="env3", defenders=0, time_limit=0.2)
+    env.reset(seed=0)
+    steps = 0
+    while env.agents:
+        _, rewards, term, trunc, _ = env.step({a: np.zeros(3) for a in env.agents})
+        steps += 1
+    assert steps == 8 and all(trunc.values()) and not any(term.values())
+    # attacker 0 pushes the ball into the goal alone: terminated, +1 first touch and no +10
+    env = parallel_env(env="env1", reward="shaped", success="goal_after_all_touched", time_limit=5.0, start={
+        "attackers": fixed(4.6, 0.0), "second_attacker": fixed(-4.0, 3.0), "ball": fixed(6.0, 0.0),
+        "ball_at_attacker": False})
+    env.reset(seed=0)
+    total = 0.0
+    while env.agents:
+        _, rewards, term, trunc, infos = env.step({"attacker_0": np.array(FORWARD), "attacker_1": np.zeros(3)})
+        assert rewards["attacker_0"] == rewards["attacker_1"]
+        total += rewards["attacker_0"]
+    assert all(term.values()) and not any(trunc.values()) and infos["attacker_0"]["goal"]
+    assert total == 1.0 and not infos["attacker_0"]["success"]
+
+
+def test_bad_arguments_are_clear_errors():
+    with pytest.raises(ConfigError, match="env='env9': no such preset; known: env1, env2, env3"):
+        parallel_env(env="env9")
+    with pytest.raises(ConfigError, match="env.defenders=3"):
+        parallel_env(defenders=3)
+    with pytest.raises(ConfigError, match="env.goalies: the scenario has no option .goalies."):
+        parallel_env(goalies=1)
