@@ -1,0 +1,71 @@
+"""Every command line in the README's code blocks runs as written, at a tiny budget.
+
+The commands run in a scratch copy of the project (symlinks to the code, a copy of conf/
+whose stage lengths and trial counts are shrunk), in README order, so that `compare.py
+runs/...` reads what the commands before it wrote. Appended overrides shrink episodes
+(env.time_limit) and evaluations and keep single runs in directories of their own.
+Synopsis lines (with <placeholders> or [options]) are not runnable and are skipped, as is
+the SLURM line (no cluster here; the same line with submitit_local runs).
+"""
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+from tests.cli import ROOT
+
+TINY = ["env.time_limit=0.25", "sim.num_envs=4", "eval.every=2", "eval.episodes=2", "progress=false"]
+SHRINK = [(r"\bmax_episodes: \d+", "max_episodes: 2"), (r"\bmin_episodes: \d+", "min_episodes: 0"),
+          (r"\bepisodes: \d+", "episodes: 2"), (r"\bn_trials: \d+", "n_trials: 2"),
+          (r"range\(\d+, \d+, \d+\)", "range(0, 3)")]
+
+
+def readme_commands():
+    lines = (ROOT / "README.md").read_text().splitlines()
+    commands, i = [], 0
+    while i < len(lines):
+        if re.match(r"    python (run|compare|replay)\.py", lines[i]):
+            cmd = lines[i].strip()
+            while cmd.endswith("\\"):
+                i += 1
+                cmd = cmd[:-1].rstrip() + " " + lines[i].strip()
+            commands.append(cmd.split("  #")[0].strip())
+        i += 1
+    return commands
+
+
+def scratch_project(tmp):
+    for p in ROOT.iterdir():
+        if p.name not in ("conf", "runs", ".git", ".venv") and not p.name.startswith("."):
+            (tmp / p.name).symlink_to(p)
+    shutil.copytree(ROOT / "conf", tmp / "conf")
+    for y in (tmp / "conf").rglob("*.yaml"):
+        text = y.read_text()
+        for pattern, repl in SHRINK:
+            text = re.sub(pattern, repl, text)
+        y.write_text(text)
+
+
+def test_every_readme_command_line_runs(tmp_path):
+    commands = readme_commands()
+    runnable = [c for c in commands if not re.search(r"<\w|\[", c) and "submitit_slurm" not in c]
+    assert len(runnable) >= 20, runnable
+    scratch_project(tmp_path)
+    env = {**os.environ, "MUJOCO_GL": "disable"}
+    for k, cmd in enumerate(runnable):
+        args = subprocess.run(["bash", "-c", f"printf '%s\\n' {cmd}"], capture_output=True, text=True).stdout.split("\n")
+        args = [a for a in args if a]  # the shell's own word splitting and quotes, as a user's shell does
+        assert args[0] == "python"
+        if args[1] in ("run.py",):
+            args += TINY
+            if "-m" in args:
+                if "optuna" in cmd or "search=" in cmd:
+                    args.append("hydra.sweeper.n_trials=2")
+                if not any(a.startswith("hydra.sweep.dir=") for a in args) and "+experiment=" not in cmd:
+                    args.append(f"hydra.sweep.dir=runs/readme/{k}")
+            else:
+                args.append(f"hydra.run.dir=runs/readme/{k}")
+        res = subprocess.run([sys.executable, *args[1:]], cwd=tmp_path, env=env, capture_output=True, text=True,
+                             timeout=900)
+        assert res.returncode == 0, f"README command failed: {cmd}\n{res.stderr[-2500:]}"
