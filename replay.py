@@ -4,8 +4,9 @@
 Plays episodes on the run's final task (or with K defenders) on the composer backend and
 writes, to --out (default <run dir>/replay/):
   episode_<k>.png  top-down: the pitch and goals, every walker's path, the ball's path,
-                   each touch marked with who touched, how the episode ended;
-  episode_<k>.gif  MuJoCo's own rendering (the `top_down` camera), one frame every
+                   each touch (where a contact began) marked with who touched, how the
+                   episode ended;
+  episode_<k>.gif  MuJoCo's own rendering (a camera above the attacking half), one frame every
                    --frame-every control steps with a timeline bar along the bottom,
                    where a GL backend exists (MUJOCO_GL=osmesa
                    after `apt-get install libosmesa6`, or egl). Without one the PNGs are
@@ -24,6 +25,7 @@ import numpy as np  # noqa: E402
 
 NO_VIDEO = 3
 FIELD, GOAL_Y, GOAL_DEPTH = (6.667, 3.667), 2.97, 0.8
+CAMERA = {"lookat": (2.5, 0.0, 0.0), "distance": 11.0, "azimuth": 90.0, "elevation": -65.0}  # the attacking half
 
 
 class ReplayError(RuntimeError):
@@ -81,9 +83,16 @@ def play(env_cfg, agent, greedy: bool, seed: int, frame_every: int, size, video:
     walkers = task.attackers + task.defenders
     where = lambda: ([ph.bind(w.root_body).xpos[:2].copy() for w in walkers], ph.bind(task.ball.geom).xpos[:2].copy())
     paths, ball = [[p] for p in where()[0]], [where()[1]]
-    frames, touches = [], []
+    frames, touches, touching = [], [], np.zeros(2, bool)
+    camera = None
+    if video:  # the arena's own top_down camera sits beyond the far clipping plane of this pitch
+        from dm_control.mujoco.engine import MovableCamera
+        camera = MovableCamera(ph, height=size[1], width=size[0])
+        camera.set_pose(lookat=np.array(CAMERA["lookat"]), distance=CAMERA["distance"],
+                        azimuth=CAMERA["azimuth"], elevation=CAMERA["elevation"])
+
     def render():  # with a timeline bar along the bottom: how far into the episode's time limit
-        frame = ph.render(height=size[1], width=size[0], camera_id="top_down").copy()
+        frame = camera.render().copy()
         frame[-3:, :max(1, size[0] * sc.steps // env_cfg.max_steps)] = 255
         frames.append(frame)
     if video:
@@ -98,7 +107,8 @@ def play(env_cfg, agent, greedy: bool, seed: int, frame_every: int, size, video:
         for p, xy in zip(paths, walkers_xy):
             p.append(xy)
         ball.append(ball_xy)
-        touches += [(i, ball_xy) for i in np.flatnonzero(ev.touch[0])]
+        touches += [(i, ball_xy) for i in np.flatnonzero(ev.touch[0] & ~touching)]  # where a contact began
+        touching = ev.touch[0].copy()
         if video and sc.steps % frame_every == 0:
             render()
         if ev.done[0]:
