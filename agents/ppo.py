@@ -59,8 +59,8 @@ class PPOConfig:
     normalize_obs: bool = True
     normalize_reward: bool = True
     value_norm: bool = False
-    init_std: float = 1.0
-    squash: str = "clip"
+    init_std: float = 0.6
+    squash: str = "tanh"
     bootstrap_truncated: bool = True
     bf16: bool = False
 

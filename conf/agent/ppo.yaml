@@ -24,7 +24,8 @@ normalize_advantage: true  # C, M (per minibatch)
 normalize_obs: true        # C: running mean/std, clipped at 10
 normalize_reward: true     # C: divide by the running std of the discounted return
 value_norm: false          # M: normalise the critic's targets (running mean/std)
-init_std: 1.0              # C: log std starts at 0
-squash: clip               # C: clip the sample to [-1, 1]; tanh: squash it (as REINFORCE)
+init_std: 0.6              # S: CleanRL starts at 1.0, which with clip grew to 2.4 here (bang-bang, no learning)
+squash: tanh               # S: CleanRL clips; on Env 3 / 0 defenders clip stayed at 1-4% over 3300 episodes,
+                           #    tanh with std 0.6 rose to 11% at 1000 (then fell as the std collapsed to 0.2)
 bootstrap_truncated: true  # S: at the time limit add gamma V(final obs) (CleanRL does not)
 bf16: false                # S: bfloat16 autocast for update passes (this CPU has AMX)
