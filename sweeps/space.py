@@ -84,6 +84,9 @@ def parse(arguments: List[str], config_loader=None) -> SearchSpace:
     for override in parser.parse_overrides(arguments):
         key = override.get_key_element()
         name = key.lstrip("+")
+        # as everywhere in Hydra, a later override of a key replaces an earlier one
+        space.distributions.pop(name, None)
+        space.fixed = [f for f in space.fixed if f.split("=", 1)[0].lstrip("+") != name]
         if override.is_sweep_override():
             space.distributions[name] = distribution(override)
             space.prefixes[name] = key[: len(key) - len(name)]

@@ -60,6 +60,8 @@ def test_every_readme_command_line_runs(tmp_path):
         assert args[0] == "python"
         if args[1] in ("run.py",):
             args += TINY
+            # a stage length the command sets (or searches) is shrunk by a later override of it
+            args += sorted({f"{key}=2" for key in re.findall(r"(curriculum\.stages\.\w+\.episodes)=", cmd)})
             if "-m" in args:
                 if "optuna" in cmd or "search=" in cmd:
                     args.append("hydra.sweeper.n_trials=2")
@@ -67,6 +69,8 @@ def test_every_readme_command_line_runs(tmp_path):
                     args.append(f"hydra.sweep.dir=runs/readme/{k}")
             else:
                 args.append(f"hydra.run.dir=runs/readme/{k}")
+        elif args[1] == "compare.py":  # its table and plots to the scratch dir, not into docs/
+            args += ["--out", f"runs/readme/{k}"]
         res = subprocess.run([sys.executable, *args[1:]], cwd=tmp_path, env=env, capture_output=True, text=True,
                              timeout=900)
         assert res.returncode == 0, f"README command failed: {cmd}\n{res.stderr[-2500:]}"

@@ -35,6 +35,8 @@ def test_search_spaces_follow_hydra_grammar():
     assert s.fixed == ["g=3"]
     assert s.overrides({"a": 0.5, "e.f": 2}) == ["g=3", "a=0.5", "+e.f=2"]
     assert space.parse(["b=range(1,4)", "c=x,y"]).grid() == {"b": [1, 2, 3], "c": ["x", "y"]}
+    later = space.parse(["a=interval(0,1)", "b=1", "a=0.5", "b=range(1,4)"])  # the later override wins
+    assert later.fixed == ["a=0.5"] and list(later.distributions) == ["b"]
     from hydra.core.override_parser.overrides_parser import OverridesParser
     for value in ("plain", "a b,c'd", "x=(1)"):  # a sampled choice survives the trip into a job's overrides
         assert OverridesParser.create().parse_override(f"k={space.format_value(value)}").value() == value

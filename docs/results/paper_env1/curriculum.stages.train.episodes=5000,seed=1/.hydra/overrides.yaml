@@ -1,0 +1,5 @@
+- seed=1
+- +experiment=paper_env1
+- curriculum.stages.train.episodes=5000
+- sim.nthread=1
+- progress=False

@@ -1,0 +1,5 @@
+- seed=3
+- +experiment=paper_env1
+- curriculum.stages.train.episodes=5000
+- sim.nthread=1
+- progress=False
