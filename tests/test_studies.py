@@ -161,8 +161,10 @@ def test_published_results_compare_exactly_like_the_run_directories(tmp_path):
                               "--out", str(tmp_path / f"cmp_{d.name}")], cwd=ROOT, capture_output=True, text=True)
         assert res.returncode == 0, res.stderr[-2000:]
         tables.append((tmp_path / f"cmp_{d.name}" / "results.csv").read_text())
-        assert (tmp_path / f"cmp_{d.name}" / "rewards.png").exists()
-    assert tables[0] == tables[1]
+        plots = sorted(p.name for p in (tmp_path / f"cmp_{d.name}").glob("*.png"))
+        assert "success_vs_episodes.png" in plots
+        tables.append(plots)  # the same plots from both (rewards.png only if a shaping reward came)
+    assert tables[0] == tables[2] and tables[1] == tables[3]
     assert "diff_final_p" in tables[0]
 
 
