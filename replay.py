@@ -33,22 +33,20 @@ class ReplayError(RuntimeError):
 
 
 def load_policy(run_dir: Path, checkpoint: Path, defenders):
-    from omegaconf import OmegaConf
-
     from agents import make_agent
-    from curriculum.experiment import ExperimentConfig, validate
-    from curriculum.run_dir import RunDirError, load_checkpoint
+    from curriculum.experiment import saved_config, validate
+    from curriculum.run_dir import CHECKPOINT, RunDirError, read_checkpoint
     from curriculum.stages import stage_env
     from envs import layout
 
-    saved = run_dir / ".hydra" / "config.yaml"
-    if not saved.exists():
-        raise ReplayError(f"{run_dir}: no .hydra/config.yaml, so this is not a run directory")
-    cfg = validate(OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(ExperimentConfig), OmegaConf.load(saved))))
     try:
-        state = load_checkpoint(run_dir) if checkpoint is None else _load(checkpoint)
+        cfg = validate(saved_config(run_dir, str(run_dir)))
+        if checkpoint is None:
+            state = read_checkpoint(run_dir / CHECKPOINT, str(run_dir))
+        else:
+            state = read_checkpoint(checkpoint, f"--checkpoint {checkpoint}")
     except RunDirError as e:
-        raise ReplayError(str(e).replace("resume=", "")) from None
+        raise ReplayError(str(e)) from None
     name, last = list(cfg.curriculum.stages.items())[-1]
     env = stage_env(cfg.env, last, name)
     if defenders is not None:
@@ -60,21 +58,9 @@ def load_policy(run_dir: Path, checkpoint: Path, defenders):
     return cfg, env, agent, cfg.eval.greedy
 
 
-def _load(path: Path) -> dict:
-    import torch
-
-    if not path.exists():
-        raise ReplayError(f"--checkpoint {path}: no such file")
-    try:
-        return torch.load(path, weights_only=False)
-    except Exception as e:
-        raise ReplayError(f"--checkpoint {path} is corrupt ({type(e).__name__})") from None
-
-
 def play(env_cfg, agent, greedy: bool, seed: int, frame_every: int, size, video: bool):
     """One episode: positions per step, touches, the end, and frames if `video`."""
     from envs.composer_backend import ComposerScenario
-    from envs.events import combine
 
     sc = ComposerScenario(env_cfg, seed)
     rng = np.random.default_rng(seed)
@@ -98,11 +84,7 @@ def play(env_cfg, agent, greedy: bool, seed: int, frame_every: int, size, video:
     if video:
         render()
     while True:
-        before = sc.touched.copy()
-        obs, raw = sc.step(agent.policy(obs[None], greedy, rng)[0])
-        ev = combine(env_cfg, raw["touch"][None], before[None], np.array([raw["goal"]]), np.array([raw["own_goal"]]),
-                     np.array([raw["ball_out"]]), np.array([sc.steps]))
-        sc.touched = ev.touched[0].copy()
+        obs, ev = sc.step_events(agent.policy(obs[None], greedy, rng)[0])
         walkers_xy, ball_xy = where()
         for p, xy in zip(paths, walkers_xy):
             p.append(xy)

@@ -20,7 +20,7 @@ from hydra.core.hydra_config import HydraConfig  # noqa: E402
 from hydra.types import RunMode  # noqa: E402
 from omegaconf import OmegaConf  # noqa: E402
 
-from curriculum.experiment import ExperimentConfig, validate  # noqa: E402
+from curriculum.experiment import ExperimentConfig, saved_config, validate  # noqa: E402
 from curriculum.orchestrator import Orchestrator, TrainingError  # noqa: E402
 from curriculum.restart import previous  # noqa: E402
 from curriculum.run_dir import RunDirError, load_checkpoint  # noqa: E402
@@ -43,13 +43,10 @@ def train(cfg: ExperimentConfig, run_dir: Path, checkpoint=None, report=None) ->
 
 def resume_run(run_dir: str) -> float:
     path = Path(run_dir)
-    saved = path / ".hydra" / "config.yaml"
     checkpoint = load_checkpoint(path)  # fails first, and clearly, on a missing dir or a bad checkpoint
-    if not saved.exists():
-        raise RunDirError(f"resume={run_dir}: {saved} is missing, so the run's config is unknown")
-    cfg = OmegaConf.merge(OmegaConf.structured(ExperimentConfig), OmegaConf.load(saved))
+    cfg = saved_config(path, f"resume={run_dir}")
     # a sweep's trial was told its end by the sweeper, so a resumed run reports to nobody
-    return float(train(OmegaConf.to_object(cfg), path, checkpoint=checkpoint)["objective"])
+    return float(train(cfg, path, checkpoint=checkpoint)["objective"])
 
 
 def sweep_job(cfg: ExperimentConfig, run_dir: Path) -> float:

@@ -37,6 +37,11 @@ class PerAttacker(nn.Module):
         return torch.stack([self.nets[a](x[:, a]) for a in range(x.shape[1])], dim=1)
 
 
+def per_attacker(param: torch.Tensor, attackers: int) -> torch.Tensor:
+    """A (1 or A, ...) parameter as (A, ...): the shared row for every attacker, or one each."""
+    return param.expand(attackers, *param.shape[1:]) if param.shape[0] == 1 else param
+
+
 class RunningNorm:
     """Running mean and variance (Chan's parallel update, float64), applied in float32."""
 

@@ -25,7 +25,7 @@ import torch
 from torch import nn
 
 from agents.base import Agent, Transition, one_of, positive, register
-from agents.networks import ACTIVATIONS, PerAttacker, RunningNorm, mlp
+from agents.networks import ACTIVATIONS, PerAttacker, RunningNorm, mlp, per_attacker
 from envs.config import ConfigError
 
 # how a Gaussian sample u becomes an action in [-1, 1]. The log-probability is u's: the
@@ -95,7 +95,7 @@ class PPO(Agent):
         self.actor = PerAttacker(lambda: mlp([obs_dim, *cfg.actor_hidden, act_dim], cfg.activation, 0.01), n)
         self.critic = PerAttacker(lambda: mlp([critic_in, *cfg.critic_hidden, 1], cfg.activation, 1.0), n)
         self.log_std = nn.Parameter(torch.full((n, act_dim), float(np.log(cfg.init_std))))
-        self.opt = torch.optim.Adam(self._trained(), lr=cfg.lr, eps=1e-5)  # CleanRL's eps
+        self._new_optimizer()
         self.obs_norm = RunningNorm((obs_dim,))
         self.ret_norm = RunningNorm(())  # reward scaling: the running std of discounted returns
         self.value_norm = RunningNorm(())  # MAPPO's value normalisation of the critic's targets
@@ -103,16 +103,17 @@ class PPO(Agent):
         self.env_steps = 0
         self.start_stage(num_envs, 0, reset_optimizer=False)
 
-    def _trained(self):
+    def parameters(self):
+        """Every trained tensor (also what the NaN check and gradient clipping cover)."""
         return [*self.actor.parameters(), *self.critic.parameters(), self.log_std]
 
-    def parameters(self):
-        return self._trained()
+    def _new_optimizer(self) -> None:
+        self.opt = torch.optim.Adam(self.parameters(), lr=self.cfg.lr, eps=1e-5)  # CleanRL's eps
 
     def start_stage(self, num_envs: int, max_steps: int, reset_optimizer: bool) -> None:
         """The partial rollout of the last stage is dropped: its episodes were cut."""
         if reset_optimizer:
-            self.opt = torch.optim.Adam(self._trained(), lr=self.cfg.lr, eps=1e-5)
+            self._new_optimizer()
         self.num_envs = num_envs
         self.buf = None
         self.cursor = 0
@@ -138,8 +139,7 @@ class PPO(Agent):
         return v
 
     def _std(self, attackers: int) -> torch.Tensor:
-        std = self.log_std.exp()
-        return std.expand(attackers, -1) if std.shape[0] == 1 else std
+        return per_attacker(self.log_std, attackers).exp()
 
     def _normalised(self, obs: np.ndarray) -> torch.Tensor:
         x = self.obs_norm(obs) if self.cfg.normalize_obs else np.asarray(obs, np.float32)
@@ -151,7 +151,7 @@ class PPO(Agent):
         if self.cfg.normalize_obs:
             self.obs_norm.update(obs)
         x = self._normalised(obs)
-        mean, log_std = self.actor(x), self.log_std.expand(x.shape[1], -1) if len(self.log_std) == 1 else self.log_std
+        mean, log_std = self.actor(x), per_attacker(self.log_std, x.shape[1])
         z = torch.from_numpy(self.rng.standard_normal(mean.shape, dtype=np.float32))
         u = mean + log_std.exp() * z
         logp = (-0.5 * z ** 2 - log_std - 0.5 * np.log(2 * np.pi)).sum(-1)  # Normal(mean, std) at u
@@ -258,7 +258,7 @@ class PPO(Agent):
                 loss = pg_loss - cfg.ent_coef * entropy + cfg.vf_coef * v_loss
                 self.opt.zero_grad()
                 loss.backward()
-                nn.utils.clip_grad_norm_(self._trained(), cfg.max_grad_norm)
+                nn.utils.clip_grad_norm_(self.parameters(), cfg.max_grad_norm)
                 self.opt.step()
                 with torch.no_grad():
                     log_ratio = logp - old_logp[mb]

@@ -18,7 +18,7 @@ import torch
 from torch import nn
 
 from agents.base import Agent, Transition, one_of, positive, register
-from agents.networks import ACTIVATIONS, PerAttacker, RunningNorm, mlp
+from agents.networks import ACTIVATIONS, PerAttacker, RunningNorm, mlp, per_attacker
 from envs.config import ConfigError
 
 OPTIMIZERS = {"rmsprop": torch.optim.RMSprop, "adam": torch.optim.Adam, "sgd": torch.optim.SGD}
@@ -52,13 +52,15 @@ class ReinforceConfig:
     bf16: bool = False
 
 
-def tanh_log_prob(u: torch.Tensor, mean: torch.Tensor, std: torch.Tensor) -> torch.Tensor:
+def log_probs(u: torch.Tensor, mean: torch.Tensor, std: torch.Tensor):
+    """(log-density of the executed action tanh(u), log-density of u). The first is trained;
+    the second compares policies (the tanh term depends on u only and cancels in ratios)."""
     # no argument validation: a non-finite mean must give a non-finite loss, which the
     # orchestrator turns into its "NaN in the learner" stop, not a ValueError here
-    normal = torch.distributions.Normal(mean, std, validate_args=False)
+    normal = torch.distributions.Normal(mean, std, validate_args=False).log_prob(u)
     # log|d tanh(u)/du| = 2 (log 2 - u - softplus(-2u)), numerically stable
     correction = 2 * (np.log(2.0) - u - nn.functional.softplus(-2 * u))
-    return (normal.log_prob(u) - correction).sum(-1)
+    return (normal - correction).sum(-1), normal.sum(-1)
 
 
 @register("reinforce", ReinforceConfig)
@@ -118,8 +120,7 @@ class Reinforce(Agent):
 
     # --- acting ---------------------------------------------------------------
     def _std(self, attackers: int) -> torch.Tensor:
-        std = self.log_std.exp()
-        return std.expand(attackers, -1) if std.shape[0] == 1 else std
+        return per_attacker(self.log_std, attackers).exp()
 
     def _normalised(self, obs: np.ndarray) -> np.ndarray:
         return self.norm(obs) if self.cfg.normalize_obs else np.asarray(obs, np.float32)
@@ -130,8 +131,7 @@ class Reinforce(Agent):
         mean = self.policy_net(torch.from_numpy(x)).numpy()
         if greedy:
             return mean, None
-        log_std = self.log_std.detach().numpy()
-        log_std = np.broadcast_to(log_std, mean.shape[1:]) if log_std.shape[0] == 1 else log_std
+        log_std = per_attacker(self.log_std.detach(), mean.shape[1]).numpy()
         z = rng.standard_normal(mean.shape, dtype=np.float32)
         logp = (-0.5 * z ** 2 - log_std - 0.5 * np.log(2 * np.pi)).sum(-1)
         return mean + np.exp(log_std) * z, logp
@@ -196,13 +196,12 @@ class Reinforce(Agent):
         self.pending = []
         value = self.value_net(x).squeeze(-1).float()  # .float(): bf16 autocast ends at the nets
         mean = self.policy_net(x).float()
-        std = self._std(x.shape[1])
-        logp = tanh_log_prob(u, mean, std)
+        logp, gaussian = log_probs(u, mean, self._std(x.shape[1]))
         advantage = (ret - value).detach()
         if self.cfg.normalize_advantage and advantage.numel() > 1:
             advantage = (advantage - advantage.mean()) / (advantage.std() + 1e-8)
         with torch.no_grad():  # how far the acting policies were from this one
-            log_ratio = torch.distributions.Normal(mean, std, validate_args=False).log_prob(u).sum(-1) - behaviour
+            log_ratio = gaussian - behaviour
             weight = log_ratio.exp().clamp(max=1.0)
         if self.cfg.off_policy == "truncated_is":
             advantage = advantage * weight

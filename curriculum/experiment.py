@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Dict, Optional
 
 from agents import agent_config
@@ -62,3 +63,15 @@ def validate(cfg: ExperimentConfig) -> ExperimentConfig:
     if cfg.checkpoint_every < 1:
         raise ConfigError(f"checkpoint_every={cfg.checkpoint_every}: must be >= 1")
     return cfg
+
+
+def saved_config(run_dir: Path, where: str) -> ExperimentConfig:
+    """The config a run directory was made with (.hydra/config.yaml), typed; `where` starts
+    the message when it is missing."""
+    from omegaconf import OmegaConf
+
+    from curriculum.run_dir import RunDirError
+    saved = Path(run_dir) / ".hydra" / "config.yaml"
+    if not saved.exists():
+        raise RunDirError(f"{where}: {saved} is missing, so the run's config is unknown")
+    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(ExperimentConfig), OmegaConf.load(saved)))

@@ -89,11 +89,18 @@ def load_checkpoint(run_dir: Path) -> dict:
     if not path.exists():
         raise RunDirError(f"resume={run_dir}: no checkpoint at {path} (the run stopped before its "
                           "first checkpoint; start it again instead)")
+    return read_checkpoint(path, f"resume={run_dir}")
+
+
+def read_checkpoint(path: Path, where: str) -> dict:
+    """A checkpoint file; `where` starts the message (the option that named the file)."""
+    if not path.exists():
+        raise RunDirError(f"{where}: no such file {path}")
     try:
         state = torch.load(path, weights_only=False)
     except Exception as e:  # torch raises several types for a damaged file
-        raise RunDirError(f"resume={run_dir}: checkpoint {path} is corrupt ({type(e).__name__}: "
+        raise RunDirError(f"{where}: checkpoint {path} is corrupt ({type(e).__name__}: "
                           f"{str(e).splitlines()[0][:120]})") from None
     if not isinstance(state, dict) or "format" not in state:
-        raise RunDirError(f"resume={run_dir}: {path} is not a stepwise checkpoint")
+        raise RunDirError(f"{where}: {path} is not a stepwise checkpoint")
     return state

@@ -59,6 +59,16 @@ class ComposerScenario:
                    ball_out=bool(self.task.arena.detected_off_court()))
         return self._obs(ts), raw
 
+    def step_events(self, actions: np.ndarray):
+        """One environment's step with its full Events (arrays over N = 1), for users of a
+        single scenario (envs/pettingzoo.py, replay.py); ComposerVecEnv combines N at once."""
+        touched_before = self.touched[None].copy()
+        obs, raw = self.step(actions)
+        events = combine(self.cfg, raw["touch"][None], touched_before, np.array([raw["goal"]]),
+                         np.array([raw["own_goal"]]), np.array([raw["ball_out"]]), np.array([self.steps]))
+        self.touched = events.touched[0].copy()
+        return obs, events
+
 
 class ComposerVecEnv:
     """N independent scenarios; an environment whose episode ends is reset at once and

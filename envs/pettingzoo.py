@@ -27,7 +27,6 @@ from pettingzoo import ParallelEnv
 from envs import layout
 from envs.composer_backend import ComposerScenario
 from envs.config import ConfigError, EnvConfig, validate_env
-from envs.events import combine
 from rewards import Reward, RewardConfig
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
@@ -87,11 +86,7 @@ class SoccerParallelEnv(ParallelEnv):
 
     def step(self, actions):
         act = np.stack([np.asarray(actions.get(a, np.zeros(3)), np.float64) for a in self.possible_agents])
-        touched_before = self.scenario.touched[None].copy()
-        obs, raw = self.scenario.step(act)
-        ev = combine(self.cfg, raw["touch"][None], touched_before, np.array([raw["goal"]]),
-                     np.array([raw["own_goal"]]), np.array([raw["ball_out"]]), np.array([self.scenario.steps]))
-        self.scenario.touched = ev.touched[0].copy()
+        obs, ev = self.scenario.step_events(act)
         reward = float(self.reward(ev).sum(1)[0])
         info = {"success": bool(ev.success[0]), "touched": ev.touched[0].tolist(), "goal": bool(ev.goal[0])}
         agents = self.agents

@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from agents import Transition, agent_config, make_agent
-from agents.reinforce import tanh_log_prob
+from agents.reinforce import log_probs
 from envs.config import ConfigError
 
 SMALL = {
@@ -60,7 +60,7 @@ def test_log_prob_matches_the_density_of_the_executed_tanh_action():
     a = torch.tanh(u)
     # density of a = tanh(u): p_u(u) / |da/du|
     expected = torch.distributions.Normal(mean, std).log_prob(u) - torch.log(1 - a ** 2)
-    assert torch.allclose(tanh_log_prob(u, mean, std), expected.sum(-1), atol=1e-5)
+    assert torch.allclose(log_probs(u, mean, std)[0], expected.sum(-1), atol=1e-5)
 
 
 def test_ppo_adds_the_discounted_value_of_the_final_observation_at_truncation_only():
