@@ -22,7 +22,7 @@ from curriculum.experiment import ExperimentConfig
 from curriculum.promotion import Promotion
 from curriculum.restart import digest, full_config
 from curriculum.run_dir import CsvLog, RunDirError, read_rows, save_checkpoint, write_json
-from curriculum.stages import stage_env
+from curriculum.stages import scaled_stages, stage_env
 from envs import layout, make_vec_env
 from loggers import make_logger
 from rewards import Reward, RewardConfig
@@ -76,7 +76,7 @@ class Orchestrator:
         self.cfg, self.run_dir = cfg, Path(run_dir)
         self.report = report  # called as report(scheduled_episode, eval_success_rate) after each eval
         self.digest = digest(cfg)  # a study run again recognises this run by it (curriculum/restart.py)
-        self.stages = list(cfg.curriculum.stages.items())
+        self.stages = scaled_stages(cfg.curriculum)
         self.stage_envs = [stage_env(cfg.env, s, n) for n, s in self.stages]
         self.stage_rewards = [Reward(stage_reward(cfg.reward, s.reward)) for _, s in self.stages]
         self.terms = sorted({t for r in self.stage_rewards for t in r.names})

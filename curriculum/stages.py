@@ -27,6 +27,17 @@ class CurriculumConfig:
     name: str = "three_stage"
     stages: Dict[str, StageConfig] = field(default_factory=dict)
     reset_optimizer: bool = False  # between stages; weights always carry over
+    episodes_scale: float = 1.0  # every stage's episode counts times this: a study at a fraction of its budget
+
+
+def scaled_stages(cfg: CurriculumConfig):
+    """(name, stage) pairs with episodes, min_episodes and max_episodes times episodes_scale
+    (rounded, at least 1), so conditions of equal budget stay equal."""
+    def scale(n):
+        return n if n is None else max(1, int(round(n * cfg.episodes_scale)))
+    return [(name, dataclasses.replace(s, episodes=scale(s.episodes), max_episodes=scale(s.max_episodes),
+                                       min_episodes=scale(s.min_episodes) if s.min_episodes else 0))
+            for name, s in cfg.stages.items()]
 
 
 def apply_overrides(base, overrides: Dict[str, Any], where: str):
@@ -63,6 +74,8 @@ def check_stage_keys(stages) -> None:
 def validate_curriculum(cfg: CurriculumConfig, base_env: EnvConfig) -> None:
     if not cfg.stages:
         raise ConfigError("curriculum.stages is empty: a curriculum needs at least one stage")
+    if not cfg.episodes_scale > 0:
+        raise ConfigError(f"curriculum.episodes_scale={cfg.episodes_scale}: must be > 0")
     for name, s in cfg.stages.items():
         where = f"curriculum.stages.{name}"
         if s.episodes is None and s.max_episodes is None:

@@ -163,6 +163,18 @@ def test_missing_run_directory_is_a_clear_error(tmp_path):
     assert not (tmp_path / "nope").exists()
 
 
+def test_episodes_scale_shrinks_every_stage_and_keeps_the_shape(tmp_path):
+    out = tmp_path / "scaled"
+    res = run(TINY + ["curriculum.episodes_scale=0.5", f"hydra.run.dir={out}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    stages = json.loads((out / "stages.json").read_text())
+    # 10, 9, 11 episodes at scale 0.5: round(5.0), round(4.5) (to even), round(5.5) (to even)
+    assert [(s["name"], s["episodes"]) for s in stages] == [("no_defenders", 5), ("one_defender", 4),
+                                                           ("two_defenders", 6)]
+    assert len(rows(out / "metrics.csv")) == 15
+    assert json.loads((out / "summary.json").read_text())["episodes"] == 15
+
+
 @pytest.mark.parametrize("override,needle", [
     (["curriculum=empty"], "curriculum.stages is empty"),
     (["+curriculum.stages.no_defenders.patience=3"], "patience"),
@@ -177,6 +189,7 @@ def test_missing_run_directory_is_a_clear_error(tmp_path):
     (["+reward.terms.kick.weight=1"], "reward.terms.kick: unknown term"),
     (["agent=ppo", "+agent.policy_lr=1e-3"], "agent.policy_lr: not an option of agent 'ppo'; its options: "),
     (["agent=ppo", "agent.clip_coef=-1"], "agent.clip_coef=-1.0: must be > 0"),
+    (["curriculum.episodes_scale=0"], "curriculum.episodes_scale=0.0: must be > 0"),
 ])
 def test_bad_config_fails_before_training_with_one_clear_message(override, needle, tmp_path):
     (tmp_path / "curriculum").mkdir()
