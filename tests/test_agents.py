@@ -136,3 +136,13 @@ def test_bad_agent_options_are_one_clear_message(raw, needle):
     with pytest.raises(ConfigError) as e:
         agent_config(raw)
     assert needle in str(e.value) and "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("orthogonal,biased", [(True, False), (False, True)])
+def test_orthogonal_init_gives_reinforce_a_first_policy_with_a_mean_near_zero(orthogonal, biased):
+    # the paper's network sizes on the real observation width; torch's default init leaves means
+    # of order 0.1 that push the walkers one way before anything is learned
+    agent = make_agent(dict(name="reinforce", orthogonal_init=orthogonal), obs_dim=77, num_envs=64, seed=3)
+    obs = np.random.default_rng(0).normal(size=(64, 2, 77))
+    mean = np.tanh(agent.policy(obs, greedy=True, rng=np.random.default_rng(0)))
+    assert (np.abs(mean).max() > 0.05) == biased
