@@ -18,7 +18,9 @@ final success: the last evaluation's success rate on the final task (or, with ev
 training success over the final stage's window); 95% CI: percentile bootstrap of the mean over
 seeds; IQM: interquartile mean; episodes to {level:g}: total training episodes (curriculum included)
 at the first evaluation reaching {level:g}, median over seeds, runs that never reach it count as
-never; AUC: area under the evaluation success curve over total episodes, divided by its length.
+never; AUC: area under the evaluation success curve over total episodes, divided by its length;
+success at final-stage E (--at-final-stage): the last evaluation within the first E episodes of
+the final stage, the paper's Fig. 8 axis.
 Rows are split by status: unfinished, pruned and failed runs are never mixed with finished ones.
 Differences (--baseline): mean over seeds minus the baseline's, 95% percentile bootstrap interval
 resampling each condition's seeds, and a two-sided permutation test's p-value.
@@ -36,6 +38,10 @@ def main(argv=None) -> int:
     p.add_argument("--no-plots", action="store_true", help="the table only")
     p.add_argument("--baseline", help="a condition (its label, or text only its label contains): every other "
                                       "finished condition's difference from it, with a 95%% CI and a p-value")
+    p.add_argument("--at-final-stage", type=int, metavar="E",
+                   help="also success at the last evaluation within the first E final-stage episodes, "
+                        "and its difference with --baseline (curricula of unequal final stages compared "
+                        "on the paper's axis)")
     p.add_argument("--permutations", type=int, default=10_000,
                    help="permutation-test relabellings (10000; exact when there are fewer)")
     args = p.parse_args(argv)
@@ -44,14 +50,16 @@ def main(argv=None) -> int:
             raise CompareError(f"--level={args.level}: must be in [0, 1]")
         if args.bootstrap < 1 or args.smooth < 1 or args.permutations < 1:
             raise CompareError("--bootstrap, --smooth and --permutations must be >= 1")
+        if args.at_final_stage is not None and args.at_final_stage < 1:
+            raise CompareError(f"--at-final-stage={args.at_final_stage}: must be >= 1")
         runs = find_runs(args.dirs)
         if not args.mixed_tasks:
             check_same_task(runs)
         keys = label_conditions(runs)
-        rows = table.build(runs, args.level, args.bootstrap)
+        rows = table.build(runs, args.level, args.bootstrap, args.at_final_stage)
         base = table.add_differences(rows, args.baseline, args.bootstrap, args.permutations) if args.baseline else None
         out = Path(args.out) if args.out else Path(args.dirs[0]) / "comparison"
-        text = table.write(rows, args.level, out, base)
+        text = table.write(rows, args.level, out, base, args.at_final_stage)
         made = [] if args.no_plots else plots.write(runs, out, args.bootstrap, args.smooth)
     except CompareError as e:
         print(f"compare.py: error: {e}", file=sys.stderr)

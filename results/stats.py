@@ -36,6 +36,15 @@ def episodes_to_level(episodes, rates, level: float) -> float:
     return float("inf")
 
 
+def success_at_final_stage(final_stage_episodes, rates, at: int) -> float:
+    """Success at the last evaluation within the first `at` final-stage episodes (evaluations
+    before the final stage excluded); nan if the run's final stage never got to `at` episodes."""
+    pairs = [(e, r) for e, r in zip(final_stage_episodes, rates) if 0 < e <= at]
+    if not pairs or max(final_stage_episodes) < at:
+        return float("nan")
+    return float(pairs[-1][1])
+
+
 def normalised_auc(episodes, rates) -> float:
     """Area under the success curve divided by the episodes it spans: the mean success over training."""
     episodes, rates = np.asarray(episodes, float), np.asarray(rates, float)

@@ -11,14 +11,15 @@ import numpy as np
 from results.load import Run
 from results import CompareError
 from results.stats import (bootstrap_ci, difference_ci, episodes_to_level, iqm, normalised_auc,
-                           permutation_p)
+                           permutation_p, success_at_final_stage)
 
 STATUS_ORDER = ("finished", "unfinished", "pruned", "failed")
 
 
-def run_numbers(run: Run, level: float) -> Dict[str, float]:
+def run_numbers(run: Run, level: float, at: int = None) -> Dict[str, float]:
     """A run's final success (its last evaluation, else training success over the final stage's
-    window), episodes to `level`, normalised AUC, env steps and wall time."""
+    window), episodes to `level`, normalised AUC, success after `at` final-stage episodes, env
+    steps and wall time."""
     episodes = [e["episode"] for e in run.evals]
     rates = [e["success_rate"] for e in run.evals]
     last = run.metrics()[-1] if run.summary is None and run.metrics() else {}
@@ -29,19 +30,22 @@ def run_numbers(run: Run, level: float) -> Dict[str, float]:
         final, source = s.get("final_success_rate", float("nan")), "train"
     return {"final": float(final), "source": source, "to_level": episodes_to_level(episodes, rates, level),
             "auc": normalised_auc(episodes, rates),
+            "at_final_stage": (success_at_final_stage([e["final_stage_episode"] for e in run.evals], rates, at)
+                               if at else float("nan")),
             "episodes": float(s.get("episodes", last.get("episode", 0))),
             "env_steps": float(s.get("env_steps", last.get("env_steps", 0))),
             "wall": float(s.get("wall_seconds", last.get("wall_seconds", 0)))}
 
 
-def build(runs: List[Run], level: float, n_boot: int) -> List[dict]:
+def build(runs: List[Run], level: float, n_boot: int, at: int = None) -> List[dict]:
+    """One row per (condition, status); `at`: also success after that many final-stage episodes."""
     groups: Dict[tuple, List[Run]] = {}
     for r in runs:
         groups.setdefault((r.condition, r.status), []).append(r)
     rows = []
     for (condition, status), members in sorted(groups.items(),
                                                key=lambda kv: (kv[0][0], STATUS_ORDER.index(kv[0][1]))):
-        nums = [run_numbers(r, level) for r in members]
+        nums = [run_numbers(r, level, at) for r in members]
         final = np.array([n["final"] for n in nums])
         lo, hi = bootstrap_ci(final, n_boot=n_boot)
         reached = [n["to_level"] for n in nums if math.isfinite(n["to_level"])]
@@ -60,10 +64,19 @@ def build(runs: List[Run], level: float, n_boot: int) -> List[dict]:
             "trials": " ".join(str(t) for t in sorted(r.trial for r in members if r.trial is not None)),
             "_final": final, "_auc": np.array([n["auc"] for n in nums]),
         })
+        if at:
+            at_final = np.array([n["at_final_stage"] for n in nums])
+            rows[-1].update({f"success_at_final_stage_{at}_mean": float(np.mean(at_final)),
+                             "_at_final_stage": at_final})
     return rows
 
 
-DIFF_METRICS = (("final", "_final"), ("auc", "_auc"))
+DIFF_METRICS = (("final", "_final"), ("auc", "_auc"), ("at_final_stage", "_at_final_stage"))
+DIFF_HEADS = {"final": "Δ final success", "auc": "Δ AUC", "at_final_stage": "Δ success at final-stage {at}"}
+
+
+def _diff_metrics(rows: List[dict]):
+    return [(n, k) for n, k in DIFF_METRICS if all(k in r for r in rows)]
 
 
 def add_differences(rows: List[dict], baseline: str, n_boot: int, n_perm: int) -> dict:
@@ -80,22 +93,26 @@ def add_differences(rows: List[dict], baseline: str, n_boot: int, n_perm: int) -
     for r in finished:
         if r is base:
             continue
-        for name, key in DIFF_METRICS:
+        for name, key in _diff_metrics([r, base]):
+            if name == "at_final_stage" and (np.isnan(r[key]).any() or np.isnan(base[key]).any()):
+                raise CompareError(f"--at-final-stage: a run of {r['condition']!r} or {base['condition']!r} "
+                                   "has fewer final-stage episodes than that; give at most the shortest final stage")
             diff, lo, hi = difference_ci(r[key], base[key], n_boot=n_boot)
             r[f"diff_{name}"], r[f"diff_{name}_ci_low"], r[f"diff_{name}_ci_high"] = diff, lo, hi
             r[f"diff_{name}_p"] = permutation_p(r[key], base[key], n_perm=n_perm)
     return base
 
 
-def differences_markdown(rows: List[dict], base: dict) -> str:
-    head = ["condition", "seeds", "Δ final success", "95% CI", "p", "Δ AUC", "95% CI", "p"]
+def differences_markdown(rows: List[dict], base: dict, at: int = None) -> str:
+    names = [n for n, _ in _diff_metrics([base])]
+    head = ["condition", "seeds"] + [c for n in names for c in (DIFF_HEADS[n].format(at=at), "95% CI", "p")]
     lines = [f"Differences from the baseline `{base['condition']}` ({base['seeds']} seeds):", "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         if "diff_final" not in r:
             continue
         cells = [r["condition"], str(r["seeds"])]
-        for name in ("final", "auc"):
+        for name in names:
             cells += [f"{r[f'diff_{name}']:+.3f}",
                       f"[{r[f'diff_{name}_ci_low']:+.3f}, {r[f'diff_{name}_ci_high']:+.3f}]",
                       f"{r[f'diff_{name}_p']:.3f}"]
@@ -119,9 +136,11 @@ def _cell(key: str, value) -> str:
     return f"{value:.1f}"
 
 
-def markdown(rows: List[dict], level: float) -> str:
+def markdown(rows: List[dict], level: float, at: int = None) -> str:
     head = ["condition", "status", "seeds", "final success (mean)", "95% CI", "IQM",
-            f"episodes to {level:g} (median)", f"reached {level:g}", "AUC", "episodes", "env steps", "wall min"]
+            f"episodes to {level:g} (median)", f"reached {level:g}", "AUC"]
+    head += [f"success at final-stage {at}"] if at else []
+    head += ["episodes", "env steps", "wall min"]
     with_trials = any(r["trials"] for r in rows)  # a sweep: name the Optuna trials of each row
     head += ["trials"] if with_trials else []
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -130,23 +149,26 @@ def markdown(rows: List[dict], level: float) -> str:
         cells = [r["condition"], r["status"], str(r["seeds"]), _cell("final_success", r["final_success_mean"]), ci,
                  _cell("final_success", r["final_success_iqm"]),
                  _cell("episodes", r[f"episodes_to_{level:g}_median"]), r[f"reached_{level:g}"],
-                 _cell("auc", r["auc"]), _cell("episodes", r["episodes_mean"]),
+                 _cell("auc", r["auc"])]
+        cells += [_cell("final_success", r[f"success_at_final_stage_{at}_mean"])] if at else []
+        cells += [_cell("episodes", r["episodes_mean"]),
                  _cell("env_steps", r["env_steps_mean"]), _cell("wall", r["wall_minutes_mean"])]
         cells += [r["trials"]] if with_trials else []
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
-def write(rows: List[dict], level: float, out: Path, base: dict = None) -> str:
+def write(rows: List[dict], level: float, out: Path, base: dict = None, at: int = None) -> str:
     """Write results.md and results.csv to out; return the Markdown table(s)."""
     out.mkdir(parents=True, exist_ok=True)
-    text = markdown(rows, level)
+    text = markdown(rows, level, at)
     if base is not None:
-        text += "\n" + differences_markdown(rows, base)
+        text += "\n" + differences_markdown(rows, base, at)
     (out / "results.md").write_text(text)
-    columns = [k for k in rows[0] if not k.startswith("_")]
+    # the difference columns come once, after the rest, whichever row is first
+    columns = [k for k in rows[0] if not k.startswith(("_", "diff_")) and k != "baseline"]
     if base is not None:  # the difference columns, empty for the baseline and unfinished rows
-        columns += [f"diff_{m}{s}" for m, _ in DIFF_METRICS for s in ("", "_ci_low", "_ci_high", "_p")]
+        columns += [f"diff_{m}{s}" for m, _ in _diff_metrics([base]) for s in ("", "_ci_low", "_ci_high", "_p")]
         for r in rows:
             r.setdefault("baseline", base["condition"])
         columns.append("baseline")

@@ -5,7 +5,8 @@ import shutil
 import numpy as np
 import pytest
 
-from results.stats import bootstrap_ci, difference_ci, episodes_to_level, iqm, normalised_auc, permutation_p
+from results.stats import (bootstrap_ci, difference_ci, episodes_to_level, iqm, normalised_auc, permutation_p,
+                           success_at_final_stage)
 from tests.cli import TINY_SINGLE, run
 
 RUN_FILES = (".hydra/config.yaml", "metrics.csv", "eval.csv", "stages.json", "summary.json", "checkpoints/last.pt")
@@ -55,6 +56,12 @@ def test_curve_summaries():
     assert episodes_to_level([100, 200], [0.1, 0.2], 0.5) == float("inf")
     assert normalised_auc([0, 100, 200], [0.0, 0.5, 1.0]) == pytest.approx(0.5)
     assert normalised_auc([100, 200], [0.2, 0.4]) == pytest.approx(0.3)
+    # evaluations before the final stage (final-stage episode 0) never count
+    fse, rates = [0, 0, 500, 1000, 1500], [0.9, 0.8, 0.1, 0.2, 0.3]
+    assert success_at_final_stage(fse, rates, 1000) == 0.2
+    assert success_at_final_stage(fse, rates, 1200) == 0.2  # the last evaluation within 1200
+    assert success_at_final_stage(fse, rates, 400) != success_at_final_stage(fse, rates, 400)  # nan: none yet
+    assert np.isnan(success_at_final_stage(fse, rates, 2000))  # the final stage stopped at 1500
 
 
 @pytest.fixture(scope="module")

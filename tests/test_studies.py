@@ -177,3 +177,44 @@ def test_compare_reads_the_committed_paper_results_as_they_are(tmp_path):
         assert res.returncode == 0, res.stderr[-2000:]
         rows_ = list(csv.DictReader(open(tmp_path / study.name / "results.csv")))
         assert rows_ and all(int(r["seeds"]) >= 1 for r in rows_)
+
+
+def test_compare_at_final_stage_episodes_picks_each_runs_evaluation_by_hand(tmp_path):
+    # three_stage (4 + 4 + 4 episodes) against none (12) at equal budget, episodes_scale 0.0004
+    sweep = tmp_path / "env3"
+    res = run(["-m", "+experiment=paper_env3", *TINY, "seed=0,1", "curriculum.episodes_scale=0.0004",
+               f"hydra.sweep.dir={sweep}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    # the evaluations' success replaced by known numbers, so picking the wrong one shows
+    want = {"none": [], "three_stage": []}
+    for ev in sweep.glob("*/eval.csv"):
+        table = rows(ev)
+        seed = 0 if "seed=0" in ev.parent.name else 1
+        for r in table:
+            r["success_rate"] = str(int(r["final_stage_episode"]) / 10 + seed / 100 + int(r["episode"]) / 1000)
+        with open(ev, "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(table[0]))
+            w.writeheader()
+            w.writerows(table)
+        at4 = [float(r["success_rate"]) for r in table if 0 < int(r["final_stage_episode"]) <= 4][-1]
+        want["three_stage" if "three_stage" in ev.parent.name else "none"].append(at4)
+    assert len(want["none"]) == len(want["three_stage"]) == 2
+    out = tmp_path / "cmp"
+    res = subprocess.run([sys.executable, "compare.py", str(sweep), "--no-plots", "--at-final-stage", "4",
+                          "--baseline", "curriculum=none", "--out", str(out)], cwd=ROOT, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr[-2000:]
+    with open(out / "results.csv") as f:
+        header = next(csv.reader(f))
+    assert len(header) == len(set(header))  # every column once
+    got = {r["condition"]: r for r in csv.DictReader(open(out / "results.csv"))}
+    assert set(got) == {"curriculum=none", "curriculum=three_stage"}
+    for c in want:
+        assert float(got[f"curriculum={c}"]["success_at_final_stage_4_mean"]) == pytest.approx(sum(want[c]) / 2)
+    diff = sum(want["three_stage"]) / 2 - sum(want["none"]) / 2
+    assert float(got["curriculum=three_stage"]["diff_at_final_stage"]) == pytest.approx(diff)
+    assert "success at final-stage 4" in res.stdout
+    # beyond the curriculum's 4 final-stage episodes: one message, no table
+    res = subprocess.run([sys.executable, "compare.py", str(sweep), "--no-plots", "--at-final-stage", "6",
+                          "--baseline", "curriculum=none", "--out", str(tmp_path / "cmp6")],
+                         cwd=ROOT, capture_output=True, text=True)
+    assert res.returncode == 2 and "fewer final-stage episodes" in res.stderr
