@@ -4,7 +4,8 @@
 # the same 30000 episodes; shaped reward. compare.py shows both axes: total training episodes
 # and final-stage episodes (the paper's Fig. 8 axis).
 #   python run.py -m +experiment=paper_env3            # the whole study; run it again to continue it
-#   python compare.py runs/studies/paper_env3 --level 0.3 --baseline curriculum=none
+#   python run.py -m +experiment=paper_env3 curriculum.episodes_scale=0.25   # what docs/results/ holds
+#   python compare.py runs/studies/paper_env3 --level 0.1 --baseline curriculum=none --at-final-stage 2500
 defaults:
   - override /env: env3
   - override /reward: shaped

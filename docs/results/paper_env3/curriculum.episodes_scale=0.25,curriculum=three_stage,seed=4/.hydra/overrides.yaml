@@ -1,0 +1,6 @@
+- curriculum=three_stage
+- seed=4
+- +experiment=paper_env3
+- curriculum.episodes_scale=0.25
+- sim.nthread=1
+- progress=False
