@@ -74,9 +74,23 @@ def _read_json(path: Path, default):
         raise CompareError(f"{path} is corrupt: {e}") from None
 
 
+def _merged(base, over):
+    if isinstance(base, dict) and isinstance(over, dict):
+        return {**base, **{k: _merged(base.get(k), v) for k, v in over.items()}}
+    return over
+
+
+def with_defaults(config: dict) -> dict:
+    """The run's config with the options added to stepwise since it was made, at their defaults
+    (which keep the old behaviour), so an old run does not differ from a new one by a key it never had."""
+    from curriculum.experiment import ExperimentConfig
+    return _merged(OmegaConf.to_container(OmegaConf.structured(ExperimentConfig)), config)
+
+
 def load_run(path: Path) -> Run:
     try:
-        config = OmegaConf.to_container(OmegaConf.load(path / ".hydra" / "config.yaml"), resolve=False)
+        config = with_defaults(OmegaConf.to_container(OmegaConf.load(path / ".hydra" / "config.yaml"),
+                                                      resolve=False))
     except Exception as e:  # a truncated or hand-edited file
         raise CompareError(f"{path}/.hydra/config.yaml cannot be read: {e}") from None
     summary = _read_json(path / "summary.json", None)

@@ -119,6 +119,21 @@ def test_compare_groups_runs_by_the_keys_that_differ(multirun, tmp_path):
         assert (tmp_path / "cmp" / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png
 
 
+def test_a_run_made_before_an_option_existed_reads_it_at_its_default(multirun, tmp_path):
+    runs = tmp_path / "runs"
+    shutil.copytree(multirun, runs, ignore=shutil.ignore_patterns("comparison"))
+    config = runs / "0" / ".hydra" / "config.yaml"
+    text = config.read_text()
+    assert "  episodes_scale: 1.0\n" in text
+    config.write_text(text.replace("  episodes_scale: 1.0\n", ""))  # as an older stepwise wrote it
+    res = run([str(runs), "--no-plots", "--bootstrap", "200"], script="compare.py")
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "conditions differ in: reward.name\n" in res.stdout  # not curriculum.episodes_scale
+    config.write_text(text.replace("  episodes_scale: 1.0\n", "  episodes_scale: 0.5\n"))
+    res = run([str(runs), "--no-plots", "--bootstrap", "200"], script="compare.py")
+    assert "conditions differ in: curriculum.episodes_scale, reward.name" in res.stdout, res.stdout[:500]
+
+
 def test_unfinished_and_failed_runs_get_their_own_rows(multirun, tmp_path):
     runs = tmp_path / "runs"
     shutil.copytree(multirun, runs, ignore=shutil.ignore_patterns("comparison"))

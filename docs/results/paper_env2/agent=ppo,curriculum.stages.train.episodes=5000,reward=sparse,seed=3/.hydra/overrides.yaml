@@ -1,0 +1,7 @@
+- reward=sparse
+- seed=3
+- +experiment=paper_env2
+- agent=ppo
+- curriculum.stages.train.episodes=5000
+- sim.nthread=1
+- progress=False
