@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import csv
+import functools
 import gzip
 import json
 from dataclasses import dataclass, field
@@ -74,23 +75,22 @@ def _read_json(path: Path, default):
         raise CompareError(f"{path} is corrupt: {e}") from None
 
 
-def _merged(base, over):
-    if isinstance(base, dict) and isinstance(over, dict):
-        return {**base, **{k: _merged(base.get(k), v) for k, v in over.items()}}
-    return over
+@functools.lru_cache(maxsize=1)
+def _defaults():
+    """ExperimentConfig's defaults as a plain (untyped, open) config: built once per process."""
+    from curriculum.experiment import ExperimentConfig
+    return OmegaConf.create(OmegaConf.to_container(OmegaConf.structured(ExperimentConfig)))
 
 
-def with_defaults(config: dict) -> dict:
+def with_defaults(config) -> dict:
     """The run's config with the options added to stepwise since it was made, at their defaults
     (which keep the old behaviour), so an old run does not differ from a new one by a key it never had."""
-    from curriculum.experiment import ExperimentConfig
-    return _merged(OmegaConf.to_container(OmegaConf.structured(ExperimentConfig)), config)
+    return OmegaConf.to_container(OmegaConf.merge(_defaults(), config), resolve=False)
 
 
 def load_run(path: Path) -> Run:
     try:
-        config = with_defaults(OmegaConf.to_container(OmegaConf.load(path / ".hydra" / "config.yaml"),
-                                                      resolve=False))
+        config = with_defaults(OmegaConf.load(path / ".hydra" / "config.yaml"))
     except Exception as e:  # a truncated or hand-edited file
         raise CompareError(f"{path}/.hydra/config.yaml cannot be read: {e}") from None
     summary = _read_json(path / "summary.json", None)
