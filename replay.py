@@ -53,7 +53,8 @@ def load_policy(run_dir: Path, checkpoint: Path, defenders):
         if not 0 <= defenders <= env.max_defenders:
             raise ReplayError(f"--defenders {defenders}: allowed 0..{env.max_defenders}")
         env.defenders = defenders
-    agent = make_agent(cfg.agent, layout.obs_dim(env.max_defenders), cfg.sim.num_envs, seed=cfg.seed)
+    agent = make_agent(cfg.agent, layout.obs_dim(env.max_defenders, env.history_obs), cfg.sim.num_envs,
+                       seed=cfg.seed, obs_spec=layout.spec(env.max_defenders, env.history_obs))
     agent.load_state_dict(state["agent"])
     return cfg, env, agent, cfg.eval.greedy
 

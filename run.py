@@ -25,7 +25,7 @@ from curriculum.orchestrator import Orchestrator, TrainingError  # noqa: E402
 from curriculum.restart import previous  # noqa: E402
 from curriculum.run_dir import RunDirError, load_checkpoint  # noqa: E402
 from curriculum.stages import check_stage_keys  # noqa: E402
-from envs.config import ConfigError  # noqa: E402
+from config_error import ConfigError  # noqa: E402
 
 ConfigStore.instance().store(name="stepwise_schema", node=ExperimentConfig)
 log = logging.getLogger("stepwise")

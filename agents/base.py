@@ -28,7 +28,7 @@ import torch
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from envs.config import ConfigError
+from config_error import ConfigError
 
 
 @dataclass
@@ -134,10 +134,12 @@ def agent_config(raw: Dict[str, Any]):
 
 
 def make_agent(raw: Dict[str, Any], obs_dim: int, num_envs: int, num_attackers: int = 2,
-               act_dim: int = 3, seed: int = 0) -> Agent:
+               act_dim: int = 3, seed: int = 0, obs_spec=None) -> Agent:
+    """obs_spec (envs.layout.spec): which observation columns are flags and defender slots,
+    for normalisation that survives a stage change; None normalises every column alike."""
     cfg = raw if dataclasses.is_dataclass(raw) else agent_config(raw)
     cls, _ = AGENTS[cfg.name]
-    return cls(cfg, obs_dim, num_envs, num_attackers, act_dim, seed)
+    return cls(cfg, obs_dim, num_envs, num_attackers, act_dim, seed, obs_spec=obs_spec)
 
 
 def positive(cfg, *keys) -> None:

@@ -25,8 +25,8 @@ import torch
 from torch import nn
 
 from agents.base import Agent, Transition, one_of, positive, register
-from agents.networks import ACTIVATIONS, PerAttacker, RunningNorm, mlp, per_attacker
-from envs.config import ConfigError
+from agents.networks import ACTIVATIONS, ObsNorm, PerAttacker, RunningNorm, mlp, per_attacker
+from config_error import ConfigError
 
 # how a Gaussian sample u becomes an action in [-1, 1]. The log-probability is u's: the
 # tanh Jacobian depends on u only, so it cancels in PPO's ratio.
@@ -43,7 +43,7 @@ class PPOConfig:
     shared_policy: bool = True
     centralized_critic: bool = False
     rollout_steps: int = 128
-    epochs: int = 8
+    epochs: int = 4
     minibatches: int = 8
     lr: float = 3e-4
     lr_anneal_steps: int = 0
@@ -51,7 +51,7 @@ class PPOConfig:
     gae_lambda: float = 0.95
     clip_coef: float = 0.2
     clip_value: bool = True
-    ent_coef: float = 0.0
+    ent_coef: float = 0.01
     vf_coef: float = 0.5
     max_grad_norm: float = 0.5
     target_kl: Optional[float] = None
@@ -85,7 +85,7 @@ class PPO(Agent):
             raise ConfigError(f"agent.target_kl={cfg.target_kl}: must be > 0 or null")
 
     def __init__(self, cfg: PPOConfig, obs_dim: int, num_envs: int, num_attackers: int = 2,
-                 act_dim: int = 3, seed: int = 0):
+                 act_dim: int = 3, seed: int = 0, obs_spec=None):
         super().__init__(cfg, obs_dim, num_envs, num_attackers, act_dim, seed)
         self.validate(cfg)
         torch.manual_seed(seed)
@@ -96,7 +96,7 @@ class PPO(Agent):
         self.critic = PerAttacker(lambda: mlp([critic_in, *cfg.critic_hidden, 1], cfg.activation, 1.0), n)
         self.log_std = nn.Parameter(torch.full((n, act_dim), float(np.log(cfg.init_std))))
         self._new_optimizer()
-        self.obs_norm = RunningNorm((obs_dim,))
+        self.obs_norm = ObsNorm(obs_dim, obs_spec)
         self.ret_norm = RunningNorm(())  # reward scaling: the running std of discounted returns
         self.value_norm = RunningNorm(())  # MAPPO's value normalisation of the critic's targets
         self.rng = np.random.default_rng(seed)
@@ -131,9 +131,13 @@ class PPO(Agent):
         A = x.shape[1]
         return torch.stack([torch.cat([x[:, (a + k) % A] for k in range(A)], -1) for a in range(A)], 1)
 
-    def _value(self, x: torch.Tensor) -> torch.Tensor:
+    def _critic_out(self, x: torch.Tensor) -> torch.Tensor:
+        """The critic's own output, (B, A): normalised units with value_norm."""
+        return self.critic(self._critic_input(x)).squeeze(-1)
+
+    def _value(self, x: torch.Tensor, out: torch.Tensor = None) -> torch.Tensor:
         """Values in reward-scaled units, (B, A)."""
-        v = self.critic(self._critic_input(x)).squeeze(-1)
+        v = self._critic_out(x) if out is None else out
         if self.cfg.value_norm:
             v = v * float(self.value_norm.std) + float(self.value_norm.mean)
         return v
@@ -155,7 +159,8 @@ class PPO(Agent):
         z = torch.from_numpy(self.rng.standard_normal(mean.shape, dtype=np.float32))
         u = mean + log_std.exp() * z
         logp = (-0.5 * z ** 2 - log_std - 0.5 * np.log(2 * np.pi)).sum(-1)  # Normal(mean, std) at u
-        self.last = (x, u, logp, self._value(x))
+        out = self._critic_out(x)
+        self.last = (x, u, logp, self._value(x, out), out)
         return SQUASH[self.cfg.squash](u.numpy())
 
     @torch.no_grad()
@@ -179,7 +184,7 @@ class PPO(Agent):
     def _record(self, tr: Transition) -> Optional[torch.Tensor]:
         """Store the step; at the rollout's end return the value to bootstrap from."""
         cfg = self.cfg
-        x, u, logp, value = self.last
+        x, u, logp, value, out = self.last
         reward = tr.reward.astype(np.float64)
         done = tr.done
         if cfg.normalize_reward:  # gymnasium's NormalizeReward, as in CleanRL
@@ -196,9 +201,10 @@ class PPO(Agent):
             T, N = cfg.rollout_steps, self.num_envs
             self.buf = {"x": torch.zeros((T,) + tuple(x.shape)), "u": torch.zeros((T,) + tuple(u.shape)),
                         "logp": torch.zeros((T,) + tuple(logp.shape)), "value": torch.zeros((T,) + tuple(value.shape)),
+                        "out": torch.zeros((T,) + tuple(value.shape)),
                         "reward": torch.zeros((T,) + reward.shape), "done": torch.zeros((T, N))}
         t, b = self.cursor, self.buf
-        b["x"][t], b["u"][t], b["logp"][t], b["value"][t] = x, u, logp, value
+        b["x"][t], b["u"][t], b["logp"][t], b["value"][t], b["out"][t] = x, u, logp, value, out
         b["reward"][t] = torch.from_numpy(reward.astype(np.float32))
         b["done"][t] = torch.from_numpy(done.astype(np.float32))
         self.cursor += 1
@@ -231,7 +237,7 @@ class PPO(Agent):
                 g["lr"] = cfg.lr * frac
         adv, returns = self._advantages(next_value)
         flat = lambda k, v=None: (b[k] if v is None else v).reshape((-1,) + tuple(b[k].shape[2:]))
-        x, u, old_logp, old_value = flat("x"), flat("u"), flat("logp"), flat("value")
+        x, u, old_logp, old_out = flat("x"), flat("u"), flat("logp"), flat("out")
         adv, returns = flat("value", adv), flat("value", returns)
         if cfg.value_norm:
             self.value_norm.update(returns.numpy())
@@ -253,7 +259,7 @@ class PPO(Agent):
                 if cfg.normalize_advantage:
                     a = (a - a.mean()) / (a.std() + 1e-8)
                 pg_loss = torch.max(-a * ratio, -a * ratio.clamp(1 - cfg.clip_coef, 1 + cfg.clip_coef)).mean()
-                v_loss = self._value_loss(v_out, returns[mb], old_value[mb])
+                v_loss = self._value_loss(v_out, returns[mb], old_out[mb])
                 entropy = dist.entropy().sum(-1).mean()
                 loss = pg_loss - cfg.ent_coef * entropy + cfg.vf_coef * v_loss
                 self.opt.zero_grad()
@@ -273,20 +279,21 @@ class PPO(Agent):
                 break
         stats = {k: v / max(count, 1) for k, v in stats.items()}
         var = float(returns.var())
+        old_value = flat("value")
         stats["explained_variance"] = float("nan") if var == 0 else 1 - float((returns - old_value).var()) / var
         stats.update(std=float(self.log_std.detach().exp().mean()), lr=self.opt.param_groups[0]["lr"],
                      epochs=epoch + 1)
         return stats
 
-    def _value_loss(self, v_out, target, old_value):
-        """0.5 (V - target)^2, clipped around the rollout's values as CleanRL does; in the
-        critic's own units (normalised targets with value_norm)."""
+    def _value_loss(self, v_out, target, old_out):
+        """0.5 (V - target)^2 in the critic's own units (normalised targets with value_norm),
+        clipped as CleanRL does around the critic's outputs at act time: stored as output, not
+        as a de-normalised value, so new value_norm statistics do not move the centre."""
         if self.cfg.value_norm:
-            mean, std = float(self.value_norm.mean), float(self.value_norm.std)
-            target, old_value = (target - mean) / std, (old_value - mean) / std
+            target = (target - float(self.value_norm.mean)) / float(self.value_norm.std)
         loss = (v_out - target) ** 2
         if self.cfg.clip_value:
-            clipped = old_value + (v_out - old_value).clamp(-self.cfg.clip_coef, self.cfg.clip_coef)
+            clipped = old_out + (v_out - old_out).clamp(-self.cfg.clip_coef, self.cfg.clip_coef)
             loss = torch.max(loss, (clipped - target) ** 2)
         return 0.5 * loss.mean()
 

@@ -18,8 +18,8 @@ import torch
 from torch import nn
 
 from agents.base import Agent, Transition, one_of, positive, register
-from agents.networks import ACTIVATIONS, PerAttacker, RunningNorm, mlp, per_attacker
-from envs.config import ConfigError
+from agents.networks import ACTIVATIONS, ObsNorm, PerAttacker, mlp, per_attacker
+from config_error import ConfigError
 
 OPTIMIZERS = {"rmsprop": torch.optim.RMSprop, "adam": torch.optim.Adam, "sgd": torch.optim.SGD}
 # N environments end episodes at different times, so an episode's early steps were taken by a
@@ -81,7 +81,7 @@ class Reinforce(Agent):
         positive(cfg, "policy_lr", "value_lr", "init_std", "episodes_per_update", "max_grad_norm")
 
     def __init__(self, cfg: ReinforceConfig, obs_dim: int, num_envs: int, num_attackers: int = 2,
-                 act_dim: int = 3, seed: int = 0):
+                 act_dim: int = 3, seed: int = 0, obs_spec=None):
         super().__init__(cfg, obs_dim, num_envs, num_attackers, act_dim, seed)
         self.validate(cfg)
         torch.manual_seed(seed)
@@ -94,7 +94,7 @@ class Reinforce(Agent):
         self.value_net = PerAttacker(lambda: mlp([obs_dim, *cfg.value_hidden, 1], cfg.activation, gains[1]), n)
         self.log_std = nn.Parameter(torch.full((n, act_dim), float(np.log(cfg.init_std))),
                                     requires_grad=cfg.learn_std)
-        self.norm = RunningNorm((obs_dim,))
+        self.norm = ObsNorm(obs_dim, obs_spec)
         self.rng = np.random.default_rng(seed)
         self.reset_optimizers()
         self.start_stage(num_envs, 400, reset_optimizer=False)

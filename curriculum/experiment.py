@@ -7,7 +7,8 @@ from typing import Any, Dict, Optional
 
 from agents import agent_config
 from curriculum.stages import CurriculumConfig, validate_curriculum
-from envs.config import ConfigError, EnvConfig, SimConfig, validate_env, validate_sim
+from config_error import ConfigError
+from envs.config import EnvConfig, SimConfig, validate_env, validate_sim
 from loggers.base import LoggerConfig, validate_logger
 from rewards import RewardConfig
 

@@ -27,8 +27,8 @@ from envs import layout, make_vec_env
 from loggers import make_logger
 from rewards import Reward, RewardConfig
 
-CHECKPOINT_FORMAT = 2  # 2: agents behind agents/base.py
-EVAL_COLUMNS = ["eval", "episode", "stage", "stage_name", "final_stage_episode", "env_steps",
+CHECKPOINT_FORMAT = 3  # 2: agents behind agents/base.py; 3: history observations, per-column ObsNorm
+EVAL_COLUMNS = ["eval", "episode", "stage", "stage_name", "final_stage_episode", "env_steps", "sim_seconds",
                 "success_rate", "mean_return", "mean_length"]
 
 
@@ -41,10 +41,11 @@ class Pruned(Exception):
 
 
 def stage_reward(base: RewardConfig, overrides) -> RewardConfig:
-    """The base terms with the stage's weights set or added (rewards.Reward validates them)."""
+    """The base terms with the stage's weights set or added (rewards.Reward validates them);
+    a term's other options stay as the base declares them."""
     terms = dict(base.terms)
     for name, weight in overrides.items():
-        terms[name] = {"weight": weight}
+        terms[name] = {**dict(terms.get(name) or {}), "weight": weight}
     return RewardConfig(name=base.name, terms=terms)
 
 
@@ -82,13 +83,13 @@ class Orchestrator:
         self.terms = sorted({t for r in self.stage_rewards for t in r.names})
         self.columns = (["episode", "stage", "stage_name", "stage_episode", "env_steps", "length",
                          "success", "return", "extrinsic", "shaping"] + [f"r_{t}" for t in self.terms]
-                        + ["touched_0", "touched_1", "goal", "own_goal", "ball_out", "timeout", "wall_seconds"])
+                        + ["touched_0", "touched_1", "goal", "own_goal", "ball_out", "timeout", "sim_seconds", "wall_seconds"])
         torch.set_num_threads(cfg.sim.torch_threads)  # MuJoCo's threads need the other cores
-        obs_dim = layout.obs_dim(cfg.env.max_defenders)
-        self.agent = make_agent(cfg.agent, obs_dim, cfg.sim.num_envs, seed=cfg.seed)
+        spec = layout.spec(cfg.env.max_defenders, cfg.env.history_obs)
+        self.agent = make_agent(cfg.agent, spec.dim, cfg.sim.num_envs, seed=cfg.seed, obs_spec=spec)
         self.agent.update_threads = cfg.sim.nthread
-        self.state = dict(stage=0, episodes=0, env_steps=0, evals=0, updates=0, wall=0.0, stage_log=[],
-                          last_eval=None, final_window=[])
+        self.state = dict(stage=0, episodes=0, env_steps=0, sim_seconds=0.0, evals=0, updates=0, wall=0.0,
+                          stage_log=[], last_eval=None, final_window=[])
         self.resume_point = None  # a mid-stage checkpoint, consumed by the first _run_stage
         if checkpoint is not None:  # from curriculum.run_dir.load_checkpoint
             if checkpoint.get("format") != CHECKPOINT_FORMAT:
@@ -141,6 +142,7 @@ class Orchestrator:
         cfg, st = self.cfg, self.state
         name, stage = self.stages[si]
         reward = self.stage_rewards[si]
+        dt = self.stage_envs[si].control_timestep
         env = make_vec_env(self.stage_envs[si], cfg.sim, seed=cfg.seed * 1000 + si)
         n = env.num_envs
         promo = Promotion(stage)
@@ -151,6 +153,9 @@ class Orchestrator:
             promo.load_state_dict(ck["promotion"])
         else:
             obs = env.reset()
+            if cfg.sim.stagger:  # each first episode starts at a random point of its time limit
+                steps = self.stage_envs[si].max_steps
+                obs = env.stagger(np.random.default_rng([cfg.seed, si, 23]).integers(0, steps, n))
             self.agent.start_stage(n, self.stage_envs[si].max_steps,
                                    reset_optimizer=si > 0 and cfg.curriculum.reset_optimizer)
             acc = np.zeros((n, len(reward.names)))
@@ -165,6 +170,7 @@ class Orchestrator:
             next_obs, ev, final_obs = env.step(actions)
             per_term = reward(ev)
             st["env_steps"] += n
+            st["sim_seconds"] = st["sim_seconds"] + n * dt
             stats = self.agent.step(Transition(obs, actions, per_term.sum(1), ev.terminated,
                                                ev.timeout, final_obs))
             acc += per_term
@@ -213,7 +219,8 @@ class Orchestrator:
                "success": int(ev.success[i]), "return": float(acc_i.sum()), "extrinsic": float(extrinsic),
                "shaping": float(shaping), "touched_0": int(ev.touched[i, 0]), "touched_1": int(ev.touched[i, 1]),
                "goal": int(ev.goal[i]), "own_goal": int(ev.own_goal[i]), "ball_out": int(ev.ball_out[i]),
-               "timeout": int(ev.timeout[i]), "wall_seconds": round(time.time() - self.t0, 3)}
+               "timeout": int(ev.timeout[i]), "sim_seconds": round(st["sim_seconds"], 3),
+               "wall_seconds": round(time.time() - self.t0, 3)}
         for t in self.terms:
             row[f"r_{t}"] = float(per_term.get(t, 0.0))
         self.metrics.write(row)
@@ -260,6 +267,7 @@ class Orchestrator:
         st["last_eval"] = rate
         row = {"eval": k, "episode": st["episodes"], "stage": si, "stage_name": name,
                "final_stage_episode": stage_episodes if final else 0, "env_steps": st["env_steps"],
+               "sim_seconds": round(st["sim_seconds"], 3),
                "success_rate": rate, "mean_return": float(ret.mean()), "mean_length": float(length.mean())}
         self.evals.write(row)
         self.log.evaluation(row)
@@ -295,7 +303,8 @@ class Orchestrator:
         return {"status": status, "objective": self.objective(),
                 "final_success_rate": self._final_rate(),
                 "last_eval_success_rate": st["last_eval"], "episodes": st["episodes"],
-                "env_steps": st["env_steps"], "wall_seconds": round(time.time() - self.t0, 2),
+                "env_steps": st["env_steps"], "sim_seconds": round(st["sim_seconds"], 3),
+                "wall_seconds": round(time.time() - self.t0, 2),
                 "stages": st["stage_log"], "seed": self.cfg.seed, "config_digest": self.digest}
 
 

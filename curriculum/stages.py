@@ -5,7 +5,9 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Dict, Optional
 
-from envs.config import ConfigError, EnvConfig, validate_env
+from config_error import ConfigError
+
+from envs.config import EnvConfig, validate_env
 
 STAGE_KEYS = ("env", "reward", "episodes", "threshold", "window", "min_episodes", "max_episodes", "combine")
 

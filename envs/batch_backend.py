@@ -15,7 +15,7 @@ from mujoco import batch as mj_batch
 from envs import layout
 from envs.composer_backend import ComposerScenario
 from envs.config import EnvConfig
-from envs.events import combine
+from envs.events import combine, distances
 from envs.scene import THROW_IN_Z
 from envs.start import sample_start, steer_angle
 
@@ -37,7 +37,7 @@ class _Layout:
 
     def __init__(self, template: ComposerScenario, cfg: EnvConfig):
         task, ph = template.task, template.physics
-        self.sl = layout.slices(cfg.max_defenders)
+        self.sl = layout.slices(cfg.max_defenders, cfg.history_obs)
         arena = task.arena
         # dm_control soccer observables.py: the landmarks, their features and origins (home team)
         self.landmarks = [
@@ -87,7 +87,7 @@ class BatchVecEnv:
     def __init__(self, cfg: EnvConfig, num_envs: int, seed: int, nthread: int = 2):
         self.cfg = cfg
         self.num_envs = num_envs
-        self.obs_dim = layout.obs_dim(cfg.max_defenders)
+        self.obs_dim = layout.obs_dim(cfg.max_defenders, cfg.history_obs)
         template = ComposerScenario(cfg, 0)  # builds and compiles the MJCF; ids come from it
         ph, task = template.physics, template.task
         self.model = ph.model._model
@@ -107,6 +107,7 @@ class BatchVecEnv:
         self.away_goal = (a.away_goal.lower, a.away_goal.upper)
         self.home_goal = (a.home_goal.lower, a.home_goal.upper)
         self.field = (a.field.lower, a.field.upper)
+        self.goal_mid = np.asarray(a.away_goal.mid[:2], float)
         # per walker: root x/y/z qpos (None when pinned), its frame body, steer qpos, all joints' qpos
         self.walkers = []
         for w in task.attackers + task.defenders:
@@ -169,6 +170,7 @@ class BatchVecEnv:
         self.prev_action[:] = actions
         if self.cfg.ball_out == "throw_in" and self.off_court.any():
             self._throw_in(np.flatnonzero(self.off_court))
+        before = self._positions()
         touch = np.zeros((n, 2), bool)
         goal = np.zeros(n, bool)
         own_goal = np.zeros(n, bool)
@@ -180,7 +182,8 @@ class BatchVecEnv:
             own_goal |= _inside(ball, *self.home_goal)
         self.off_court = ~_inside(ball[:, :2], *self.field)  # the field detector: last substep only
         self.steps += 1
-        events = combine(self.cfg, touch, self.touched, goal, own_goal, self.off_court.copy(), self.steps)
+        events = combine(self.cfg, touch, self.touched, goal, own_goal, self.off_court.copy(), self.steps,
+                         distances(*before, *self._positions(), self.goal_mid))
         self.touched = events.touched.copy()
         final_obs = self._observe()
         obs = final_obs
@@ -190,6 +193,18 @@ class BatchVecEnv:
             self._reset_ids(done)
             obs[done] = self._observe()[done]
         return obs, events, final_obs
+
+    def _positions(self):
+        """(ball xy (N, 2), attackers' xy (N, 2, 2)): what envs.events.distances needs."""
+        return (self.geom_xpos[:, self.ball_geom, :2].copy(),
+                np.stack([self.xpos[:, r, :2] for r in self.L.root], axis=1))
+
+    def stagger(self, steps: np.ndarray) -> None:
+        """Start each environment's running episode `steps[i]` control steps in, so the
+        first episodes of a stage end at different steps (new stages start in lockstep).
+        Returns the observation, whose time_left follows."""
+        self.steps[:] = steps
+        return self._observe()
 
     def _observe(self) -> np.ndarray:
         L, n = self.L, self.num_envs
@@ -209,6 +224,8 @@ class BatchVecEnv:
                 d = len(feature)  # legacy_base.add_egocentric_vector: (feature - origin) @ xmat
                 delta = feature[None] - root_pos[:, :d]
                 o[:, L.sl[name]] = np.einsum("nj,njk->nk", delta, xmat[:, :d, :d])
+        if self.cfg.history_obs:
+            layout.fill_history(obs, self.touched, self.steps, self.cfg.max_steps)
         return obs
 
     # --- checkpointing ---------------------------------------------------------

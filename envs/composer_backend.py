@@ -1,25 +1,27 @@
 """Reference backend: N dm_control composer environments stepped one after another."""
 from __future__ import annotations
 
+from dataclasses import fields
+
 import numpy as np
 from dm_control import composer
 from dm_control.locomotion.soccer import team as team_lib
 
 from envs import layout
 from envs.config import EnvConfig
-from envs.events import Events, combine
+from envs.events import Events, combine, distances
 from envs.scene import ScenarioTask
 
 
 def _observation(obs_dict: dict, cfg: EnvConfig) -> np.ndarray:
     parts = []
-    for name, size in layout.pieces(cfg.max_defenders):
+    for name, size in layout.pieces(cfg.max_defenders, cfg.history_obs):
         if name.endswith("_present"):
             k = int(name.split("_")[1])
             parts.append(np.array([1.0 if k < cfg.defenders else 0.0]))
         elif name in obs_dict:
             parts.append(np.asarray(obs_dict[name], np.float64).reshape(-1))
-        else:  # an absent defender's slot
+        else:  # an absent defender's slot, or a history piece (filled by the scenario)
             parts.append(np.zeros(size))
     return np.concatenate(parts)
 
@@ -34,40 +36,40 @@ class ComposerScenario:
                                         strip_singleton_obs_buffer_dim=True,
                                         recompile_mjcf_every_episode=False)
         self._idle = [np.zeros(3) for _ in self.task.defenders]  # motionless defenders
+        self.goal_mid = np.asarray(self.task.arena.away_goal.mid[:2], float)
+        self.steps, self.touched = 0, np.zeros(2, bool)
 
     @property
     def physics(self):
         return self.env.physics
 
     def reset(self) -> np.ndarray:
-        ts = self.env.reset()
+        self._ts = self.env.reset()
         self.steps = 0
         self.touched = np.zeros(2, bool)
-        return self._obs(ts)
+        return self.observe()
 
-    def _obs(self, ts) -> np.ndarray:
-        return np.stack([_observation(ts.observation[i], self.cfg) for i in range(2)])
-
-    def step(self, actions: np.ndarray):
-        """actions (2, 3) in [-1, 1]. Returns obs (2, D) and the raw per-step facts."""
-        ts = self.env.step(list(np.clip(actions, -1.0, 1.0)) + self._idle)
-        self.steps += 1
-        scorer = self.task.arena.detected_goal()
-        raw = dict(touch=self.task.touch.copy(),
-                   goal=scorer == team_lib.Team.HOME,
-                   own_goal=scorer == team_lib.Team.AWAY,
-                   ball_out=bool(self.task.arena.detected_off_court()))
-        return self._obs(ts), raw
+    def observe(self) -> np.ndarray:
+        """(2, D): the last TimeStep's observables, with the history pieces of now."""
+        obs = np.stack([_observation(self._ts.observation[i], self.cfg) for i in range(2)])
+        if self.cfg.history_obs:
+            layout.fill_history(obs[None], self.touched[None], np.array([self.steps]), self.cfg.max_steps)
+        return obs
 
     def step_events(self, actions: np.ndarray):
-        """One environment's step with its full Events (arrays over N = 1), for users of a
-        single scenario (envs/pettingzoo.py, replay.py); ComposerVecEnv combines N at once."""
+        """actions (2, 3) in [-1, 1] -> obs (2, D) at the step's end, before any reset, and
+        the step's Events (arrays over N = 1)."""
+        self._ts = self.env.step(list(np.clip(actions, -1.0, 1.0)) + self._idle)
+        self.steps += 1
+        scorer = self.task.arena.detected_goal()
         touched_before = self.touched[None].copy()
-        obs, raw = self.step(actions)
-        events = combine(self.cfg, raw["touch"][None], touched_before, np.array([raw["goal"]]),
-                         np.array([raw["own_goal"]]), np.array([raw["ball_out"]]), np.array([self.steps]))
+        events = combine(self.cfg, self.task.touch[None].copy(), touched_before,
+                         np.array([scorer == team_lib.Team.HOME]), np.array([scorer == team_lib.Team.AWAY]),
+                         np.array([bool(self.task.arena.detected_off_court())]), np.array([self.steps]),
+                         distances(*(p[None] for p in self.task.positions_before),
+                                   *(p[None] for p in self.task.positions(self.physics)), self.goal_mid))
         self.touched = events.touched[0].copy()
-        return obs, events
+        return self.observe(), events
 
 
 class ComposerVecEnv:
@@ -81,23 +83,24 @@ class ComposerVecEnv:
         self.num_envs = num_envs
         seeds = np.random.SeedSequence(seed).generate_state(num_envs)
         self.envs = [ComposerScenario(cfg, int(s)) for s in seeds]
-        self.obs_dim = layout.obs_dim(cfg.max_defenders)
+        self.obs_dim = layout.obs_dim(cfg.max_defenders, cfg.history_obs)
 
     def reset(self) -> np.ndarray:
         return np.stack([e.reset() for e in self.envs])
 
+    def stagger(self, steps: np.ndarray) -> np.ndarray:
+        """As BatchVecEnv.stagger."""
+        for e, k in zip(self.envs, steps):
+            e.steps = int(k)
+        return np.stack([e.observe() for e in self.envs])
+
     def step(self, actions: np.ndarray):
         """actions (N, 2, 3) -> obs (N, 2, D), Events over N, final_obs (N, 2, D)."""
-        obs, raws = zip(*(e.step(a) for e, a in zip(self.envs, actions)))
-        obs = np.stack(obs)
-        stack = lambda key: np.array([r[key] for r in raws])
-        touched_before = np.stack([e.touched for e in self.envs])
-        steps = np.array([e.steps for e in self.envs])
-        events = combine(self.cfg, stack("touch"), touched_before, stack("goal"),
-                         stack("own_goal"), stack("ball_out"), steps)
-        final_obs = obs.copy()
+        obs, evs = zip(*(e.step_events(a) for e, a in zip(self.envs, actions)))
+        events = Events(**{f.name: np.concatenate([getattr(ev, f.name) for ev in evs]) for f in fields(Events)})
+        final_obs = np.stack(obs)
+        obs = final_obs.copy()
         for i, env in enumerate(self.envs):
-            env.touched = events.touched[i].copy()
             if events.done[i]:
                 obs[i] = env.reset()
         return obs, events, final_obs

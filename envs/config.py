@@ -4,12 +4,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import List, Optional
 
+from config_error import ConfigError
+
 SUCCESS_RULES = ("goal", "goal_after_all_touched")
 BALL_OUT_RULES = ("throw_in", "end")
-
-
-class ConfigError(ValueError):
-    """A bad config value: the message names the key, the value and what is allowed."""
 
 
 @dataclass
@@ -44,8 +42,11 @@ class EnvConfig:
     pin_defenders: bool = False
     ball_out: str = "throw_in"
     time_limit: float = 10.0
-    control_timestep: float = 0.025
+    control_timestep: float = 0.1  # one decision held for 20 physics steps (dm_control: 0.025)
     physics_timestep: float = 0.005
+    # the observation ends with own touched flag, teammate's, and the time limit's fraction left;
+    # false: the 77-number layout of the first published runs
+    history_obs: bool = True
     pitch_size: List[float] = field(default_factory=lambda: [12.0, 9.0])
     start: StartConfig = field(default_factory=StartConfig)
 
@@ -74,13 +75,14 @@ def validate_env(cfg: EnvConfig) -> EnvConfig:
     if not 0 <= cfg.defenders <= cfg.max_defenders:
         raise ConfigError(
             f"env.defenders={cfg.defenders}: allowed 0..env.max_defenders ({cfg.max_defenders})")
-    if cfg.time_limit <= 0 or cfg.control_timestep <= 0 or cfg.physics_timestep <= 0:
-        raise ConfigError("env.time_limit, env.control_timestep and env.physics_timestep must be > 0")
+    for key in ("time_limit", "control_timestep", "physics_timestep"):
+        if not getattr(cfg, key) > 0:
+            raise ConfigError(f"env.{key}={getattr(cfg, key)}: must be > 0 (seconds)")
     ratio = cfg.control_timestep / cfg.physics_timestep
     if abs(ratio - round(ratio)) > 1e-6:
         raise ConfigError(
-            f"env.control_timestep={cfg.control_timestep} must be a multiple of "
-            f"env.physics_timestep={cfg.physics_timestep}")
+            f"env.control_timestep={cfg.control_timestep}: must be a whole multiple of "
+            f"env.physics_timestep={cfg.physics_timestep} (e.g. 0.025, 0.05, 0.1)")
     if len(cfg.pitch_size) != 2 or min(cfg.pitch_size) <= 0:
         raise ConfigError(f"env.pitch_size={list(cfg.pitch_size)}: expected [half_length, half_width] > 0")
     for who in ("attackers", "second_attacker", "defenders", "ball"):
@@ -101,6 +103,9 @@ class SimConfig:
     num_envs: int = 32
     nthread: int = 2  # MuJoCo's threads across environments
     torch_threads: int = 1  # the learner's; more fight MuJoCo's threads for the cores
+    # a new stage's environments start their first episode at random points of the time limit,
+    # so episodes do not all end in the same step (lockstep rollouts, evaluations off the grid)
+    stagger: bool = True
 
 
 def validate_sim(cfg: SimConfig) -> SimConfig:

@@ -14,7 +14,12 @@ from envs.config import EnvConfig
 
 # Names a reward term may ask for (rewards/ checks against this list).
 EVENT_NAMES = ("touch", "first_touch_by", "touched", "goal", "own_goal", "ball_out",
-               "timeout", "terminated", "success", "done")
+               "timeout", "terminated", "success", "done", "steps",
+               "ball_goal_distance", "ball_goal_distance_before", "ball_distance", "ball_distance_before")
+# the continuous quantities, measured by the backends (metres, on the pitch's plane): the
+# ball's centre to the opponents' goal mouth centre; each attacker's root to the ball. "before"
+# is at the start of the step (after any throw-in), the other at its end (before a reset).
+DISTANCES = ("ball_goal_distance", "ball_goal_distance_before", "ball_distance", "ball_distance_before")
 
 
 @dataclass
@@ -25,20 +30,31 @@ class Events:
     touched: np.ndarray  # touched at least once this episode, up to and including this step
     goal: np.ndarray  # the attackers scored (ball centre in the defenders' goal)
     own_goal: np.ndarray  # the ball went into the attackers' own goal
-    ball_out: np.ndarray  # ball centre outside the field at the end of the step
+    ball_out: np.ndarray  # ball centre outside the field at the end of the step, and not in a goal
     timeout: np.ndarray  # the episode reached max_steps without ending otherwise (truncation)
     terminated: np.ndarray  # the episode ended by a rule of the task (goal, own goal, ball out with end)
     success: np.ndarray  # the scenario's success rule held at this step
     done: np.ndarray  # the episode ended at this step (env auto-resets)
+    steps: np.ndarray  # control steps of the episode, this one included
+    ball_goal_distance: np.ndarray
+    ball_goal_distance_before: np.ndarray
+    ball_distance: np.ndarray  # (N, attackers)
+    ball_distance_before: np.ndarray  # (N, attackers)
 
     def row(self, i: int) -> dict:
         return {f.name: getattr(self, f.name)[i].copy() for f in fields(self)}
 
 
-def combine(cfg: EnvConfig, touch, touched_before, goal, own_goal, ball_out, steps) -> Events:
+def combine(cfg: EnvConfig, touch, touched_before, goal, own_goal, ball_out, steps, distances=None) -> Events:
     """Apply the success, ball-out and time-limit rules. `steps` counts control steps
-    taken in the episode including this one."""
+    taken in the episode including this one; `distances` maps DISTANCES to arrays (both
+    backends measure them; None gives zeros, for scripted tests of the discrete rules)."""
     touch = np.asarray(touch, bool)
+    if distances is None:
+        n = len(touch)
+        distances = {k: np.zeros((n, 2) if k.startswith("ball_distance") else n) for k in DISTANCES}
+    # the field detector ends at the goal line, so a ball in a goal is also off the field
+    ball_out = ball_out & ~goal & ~own_goal
     touched = touched_before | touch
     if cfg.success == "goal":
         success = goal.copy()
@@ -50,4 +66,14 @@ def combine(cfg: EnvConfig, touch, touched_before, goal, own_goal, ball_out, ste
     timeout = ~ended & (steps >= cfg.max_steps)
     return Events(touch=touch, first_touch_by=touch & ~touched_before, touched=touched,
                   goal=goal, own_goal=own_goal, ball_out=ball_out, timeout=timeout,
-                  terminated=ended, success=success, done=ended | timeout)
+                  terminated=ended, success=success, done=ended | timeout, steps=np.asarray(steps).copy(),
+                  **{k: np.asarray(distances[k], float) for k in DISTANCES})
+
+
+def distances(ball_before, attackers_before, ball_after, attackers_after, goal_mid) -> dict:
+    """DISTANCES from xy positions: ball (N, 2), attackers (N, 2 attackers, 2), goal_mid (2,)."""
+    to_ball = lambda a, b: np.linalg.norm(a - b[:, None], axis=-1)
+    return {"ball_goal_distance": np.linalg.norm(ball_after - goal_mid, axis=-1),
+            "ball_goal_distance_before": np.linalg.norm(ball_before - goal_mid, axis=-1),
+            "ball_distance": to_ball(attackers_after, ball_after),
+            "ball_distance_before": to_ball(attackers_before, ball_before)}

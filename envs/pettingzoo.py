@@ -26,7 +26,8 @@ from pettingzoo import ParallelEnv
 
 from envs import layout
 from envs.composer_backend import ComposerScenario
-from envs.config import ConfigError, EnvConfig, validate_env
+from config_error import ConfigError
+from envs.config import EnvConfig, validate_env
 from rewards import Reward, RewardConfig
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
@@ -66,7 +67,7 @@ class SoccerParallelEnv(ParallelEnv):
 
     @functools.lru_cache(maxsize=None)
     def observation_space(self, agent):
-        dim = layout.obs_dim(self.cfg.max_defenders)
+        dim = layout.obs_dim(self.cfg.max_defenders, self.cfg.history_obs)
         return spaces.Box(-np.inf, np.inf, (dim,), np.float32)
 
     @functools.lru_cache(maxsize=None)

@@ -94,6 +94,12 @@ class ScenarioTask(soccer.Task):
             player.walker.apply_action(physics, action, random_state)
         if self.cfg.ball_out == "throw_in" and self.arena.detected_off_court():
             self._throw_in(physics, random_state, self.ball)
+        self.positions_before = self.positions(physics)  # the step's start, after any throw-in
+
+    def positions(self, physics):
+        """(ball xy (2,), attackers' root xy (2, 2)): what envs.events.distances needs."""
+        return (physics.bind(self.ball.geom).xpos[:2].copy(),
+                np.stack([physics.bind(w.root_body).xpos[:2] for w in self.attackers]))
 
     def after_substep(self, physics, random_state):
         super().after_substep(physics, random_state)

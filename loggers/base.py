@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Dict, List
 
-from envs.config import ConfigError
+from config_error import ConfigError
 
 
 @dataclass

@@ -6,14 +6,14 @@ from typing import Any, Dict, Iterable
 
 import numpy as np
 
-from envs.config import ConfigError
+from config_error import ConfigError
 from envs.events import EVENT_NAMES, Events
 from rewards.terms import TERMS, Term
 
 
 @dataclass
 class TermConfig:
-    weight: float = 1.0
+    weight: float = 1.0  # a term's options (rewards/terms.py) sit beside it, e.g. gate: all_touched
 
 
 @dataclass
@@ -30,7 +30,7 @@ class Reward:
     def __init__(self, cfg: RewardConfig, emits: Iterable[str] = EVENT_NAMES):
         emits = set(emits)
         self.terms: list[Term] = []
-        self.weights = []
+        self.weights, self.options = [], []
         if not cfg.terms:
             raise ConfigError(f"reward.terms is empty: add at least one of {', '.join(TERMS)}")
         for name, tcfg in cfg.terms.items():
@@ -45,13 +45,35 @@ class Reward:
                                   f"scenario does not emit (it emits {', '.join(sorted(emits))})")
             self.terms.append(TERMS[name])
             self.weights.append(float(weight))
+            self.options.append(_options(name, tcfg))
         self.names = [t.name for t in self.terms]
         self.weights = np.array(self.weights)
         self.shaping_mask = np.array([t.kind == "shaping" for t in self.terms])
 
     def __call__(self, events: Events) -> np.ndarray:
-        return np.stack([t.fn(events) for t in self.terms], axis=1) * self.weights
+        return np.stack([t.fn(events, **o) for t, o in zip(self.terms, self.options)], axis=1) * self.weights
 
     def split(self, per_term: np.ndarray):
         """(extrinsic, shaping) sums of weighted per-term rewards along the last axis."""
         return (per_term[..., ~self.shaping_mask].sum(-1), per_term[..., self.shaping_mask].sum(-1))
+
+
+def _options(name: str, tcfg) -> dict:
+    """The term's options from its config beside `weight`, checked against rewards/terms.py."""
+    given = {k: v for k, v in (tcfg.items() if isinstance(tcfg, dict) else vars(tcfg).items()) if k != "weight"}
+    allowed = TERMS[name].options
+    out = {k: default for k, (default, _) in allowed.items()}
+    for key, value in given.items():
+        if key not in allowed:
+            listed = ", ".join(["weight", *allowed])
+            raise ConfigError(f"reward.terms.{name}.{key}: not an option of term {name!r}; its options: {listed}")
+        choices = allowed[key][1]
+        if choices is None:
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value <= 1:
+                raise ConfigError(f"reward.terms.{name}.{key}={value!r}: must be a number in [0, 1]")
+        elif str(value) not in choices:
+            raise ConfigError(f"reward.terms.{name}.{key}={value!r}: allowed {', '.join(choices)}")
+        else:
+            value = str(value)
+        out[key] = value
+    return out

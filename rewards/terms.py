@@ -6,8 +6,8 @@ learning (shaping); results report the two sums separately.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Callable, Dict, Tuple
+from dataclasses import dataclass, field
+from typing import Any, Callable, Dict, Tuple
 
 import numpy as np
 
@@ -19,16 +19,19 @@ class Term:
     name: str
     kind: str  # "extrinsic" or "shaping"
     needs: Tuple[str, ...]  # event names read
-    fn: Callable[[Events], np.ndarray]
+    fn: Callable[..., np.ndarray]  # fn(events, **options)
     doc: str
+    # option -> (default, allowed values or None for any number); set beside the weight:
+    # reward.terms.ball_progress.gate=all_touched
+    options: Dict[str, Tuple[Any, Any]] = field(default_factory=dict)
 
 
 TERMS: Dict[str, Term] = {}
 
 
-def term(name: str, kind: str, needs: Tuple[str, ...], doc: str):
+def term(name: str, kind: str, needs: Tuple[str, ...], doc: str, **options):
     def register(fn):
-        TERMS[name] = Term(name, kind, needs, fn, doc)
+        TERMS[name] = Term(name, kind, needs, fn, doc, options)
         return fn
     return register
 
@@ -81,3 +84,46 @@ def _ball_out(ev):
 @term("step", "shaping", (), "every control step (a negative weight is a time cost)")
 def _step(ev):
     return np.ones(len(ev.done))
+
+
+# --- progress shaping: continuous quantities the backends measure (envs/events.py) -----------
+# form=difference pays phi(s') - phi(s) with phi = -distance (metres gained this step);
+# form=potential pays gamma phi(s') - phi(s) with phi(terminal) = 0 (Ng et al. 1999), which
+# leaves the optimal policy unchanged when ungated. A gate multiplies the payment by 0 or 1.
+FORMS = ("difference", "potential")
+
+
+def _progress(before, after, ev, form, gamma):
+    if form == "difference":
+        return before - after
+    phi_after = np.where(ev.terminated[:, None] if after.ndim == 2 else ev.terminated, 0.0, -after)
+    return gamma * phi_after + before
+
+
+@term("ball_progress", "shaping", ("ball_goal_distance", "ball_goal_distance_before", "touched"),
+      "metres the ball moved towards the opponents' goal this step",
+      gate=("none", ("none", "all_touched")), form=("difference", FORMS), gamma=(0.99, None))
+def _ball_progress(ev, gate, form, gamma):
+    paid = _progress(ev.ball_goal_distance_before, ev.ball_goal_distance, ev, form, gamma)
+    if gate == "all_touched":  # paid once every attacker has touched, this step included
+        paid = paid * ev.touched.all(axis=1)
+    return paid
+
+
+@term("ball_approach", "shaping", ("ball_distance", "ball_distance_before", "first_touch_by", "touched"),
+      "metres the attackers came closer to the ball this step (summed over `attackers`)",
+      gate=("none", ("none", "until_touched")), form=("difference", FORMS), gamma=(0.99, None),
+      attackers=("all", ("all", "0", "1")))
+def _ball_approach(ev, gate, form, gamma, attackers):
+    paid = _progress(ev.ball_distance_before, ev.ball_distance, ev, form, gamma)
+    if gate == "until_touched":  # each attacker's share stops after its first touch (which is paid)
+        paid = paid * ~(ev.touched & ~ev.first_touch_by)
+    if attackers != "all":
+        paid = paid[:, [int(attackers)]]
+    return paid.sum(axis=1)
+
+
+@term("solo_goal", "shaping", ("goal", "touched"),
+      "the attackers scored before every attacker touched the ball (use a negative weight)")
+def _solo_goal(ev):
+    return (ev.goal & ~ev.touched.all(axis=1)).astype(float)

@@ -16,7 +16,7 @@ import sqlalchemy.exc
 from optuna.storages import JournalStorage, RDBStorage
 from optuna.storages.journal import JournalFileBackend
 
-from envs.config import ConfigError
+from config_error import ConfigError
 
 
 class AskTellGridSampler(optuna.samplers.GridSampler):

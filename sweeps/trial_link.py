@@ -15,7 +15,7 @@ import optuna
 from curriculum.experiment import TrialConfig
 from curriculum.orchestrator import Pruned
 from curriculum.run_dir import write_json
-from envs.config import ConfigError
+from config_error import ConfigError
 from sweeps.study import PRUNER_ATTR, make_pruner, open_storage
 
 

@@ -6,7 +6,7 @@ import torch
 
 from agents import Transition, agent_config, make_agent
 from agents.reinforce import log_probs
-from envs.config import ConfigError
+from config_error import ConfigError
 
 SMALL = {
     "reinforce": dict(name="reinforce", policy_hidden=[16], value_hidden=[16], policy_lr=3e-3, value_lr=1e-2,
@@ -146,3 +146,51 @@ def test_orthogonal_init_gives_reinforce_a_first_policy_with_a_mean_near_zero(or
     obs = np.random.default_rng(0).normal(size=(64, 2, 77))
     mean = np.tanh(agent.policy(obs, greedy=True, rng=np.random.default_rng(0)))
     assert (np.abs(mean).max() > 0.05) == biased
+
+
+def test_ppo_std_holds_when_rewards_ignore_the_actions():
+    # the review's probe: random observations and rewards, 16 envs x 128 steps; with 8 epochs and
+    # ent_coef 0 the std fell 0.600 -> 0.55 in 24 updates (the epochs overfit the noise); with the
+    # defaults (4 epochs, ent_coef 0.01) it holds
+    def final_std(**over):
+        agent = make_agent({"name": "ppo", **over}, obs_dim=80, num_envs=16)
+        rng = np.random.default_rng(0)
+        obs, out = rng.standard_normal((16, 2, 80)), []
+        while len(out) < 24:
+            a = agent.act(obs)
+            nxt = rng.standard_normal((16, 2, 80))
+            stats = step(agent, obs, a, rng.standard_normal(16), rng.random(16) < 0.01, final=nxt)
+            obs = nxt
+            if stats:
+                out.append(stats["std"])
+        return out
+    start = float(np.exp(np.log(make_agent({"name": "ppo"}, obs_dim=80, num_envs=16).cfg.init_std)))
+    held = final_std()
+    assert min(held) > start * 0.98, held
+    assert final_std(ent_coef=0.0, epochs=8)[-1] < start * 0.96  # the probe can fail: the old defaults fall
+
+
+def test_observation_norm_survives_a_stage_that_adds_defenders():
+    from agents.networks import ObsNorm, RunningNorm
+    from envs import layout
+    from envs.batch_backend import BatchVecEnv
+    from envs.config import EnvConfig
+    spec = layout.spec(2)
+    sl = layout.slices(2)
+    # stage 0: no defenders, random play, statistics from 30 steps of 8 environments
+    env0 = BatchVecEnv(EnvConfig(defenders=0), 8, seed=0, nthread=1)
+    norm, plain = ObsNorm(spec.dim, spec), RunningNorm((spec.dim,))
+    obs, rng = env0.reset(), np.random.default_rng(0)
+    for _ in range(30):
+        norm.update(obs), plain.update(obs)
+        obs, _, _ = env0.step(rng.uniform(-1, 1, (8, 2, 3)))
+    first = BatchVecEnv(EnvConfig(defenders=2), 8, seed=1, nthread=1).reset()  # stage 1's first step
+    slot = np.r_[sl["opponent_0_present"], sl["opponent_0_ego_position"], sl["opponent_0_ego_linear_velocity"]]
+    assert np.abs(plain(first)[..., slot]).max() == 10.0  # the old normaliser: at the clip
+    x = norm(first)
+    assert np.abs(x[..., slot]).max() < 5.0  # the bound: borrowed teammate statistics
+    assert (x[..., sl["opponent_0_present"]] == 1.0).all()
+    # absent slots normalise to exactly 0, present ones from present rows only
+    assert (norm(obs)[..., slot] == 0).all()
+    norm.update(first)
+    assert norm.count[sl["opponent_0_ego_position"].start] == pytest.approx(16, abs=0.01)

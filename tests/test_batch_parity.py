@@ -6,10 +6,12 @@ import pytest
 from envs.batch_backend import BatchVecEnv
 from envs.composer_backend import ComposerVecEnv
 from envs.config import EnvConfig, Region, StartConfig
+from envs.events import DISTANCES
 from tests.scripted import FORWARD, scripted_env
 
+
 EVENT_KEYS = ("touch", "first_touch_by", "touched", "goal", "own_goal", "ball_out", "timeout",
-              "terminated", "success", "done")
+              "terminated", "success", "done", "steps")
 
 
 def compare(cfg, actions, num_envs=2, seed=3):
@@ -28,6 +30,8 @@ def compare(cfg, actions, num_envs=2, seed=3):
         for k in EVENT_KEYS:
             np.testing.assert_array_equal(getattr(eb, k), getattr(ec, k), err_msg=f"{k} at step {t}")
             counts[k] += int(getattr(ec, k).sum())
+        for k in DISTANCES:
+            np.testing.assert_allclose(getattr(eb, k), getattr(ec, k), atol=1e-7, err_msg=f"{k} at step {t}")
     return counts
 
 

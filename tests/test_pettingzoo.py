@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test, parallel_seed_test
 
-from envs.config import ConfigError
+from config_error import ConfigError
 from envs.pettingzoo import parallel_env
 from tests.scripted import FORWARD
 
@@ -24,7 +24,7 @@ def test_pettingzoos_seed_test_passes_and_seeds_decide_the_start():
 
 
 def test_a_time_limit_truncates_and_a_goal_terminates_with_the_team_reward():
-    env = parallel_env(env="env3", defenders=0, time_limit=0.2)
+    env = parallel_env(env="env3", defenders=0, time_limit=0.8)  # 8 decisions of 0.1 s
     env.reset(seed=0)
     steps = 0
     while env.agents:

@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from envs.composer_backend import ComposerVecEnv
-from envs.config import ConfigError, EnvConfig
+from config_error import ConfigError
+from envs.config import EnvConfig
 from envs.events import combine
 from rewards import Reward, RewardConfig, TermConfig
 from tests.scripted import FORWARD, scripted_env
@@ -104,3 +105,74 @@ def test_a_stage_override_sets_and_adds_weights_and_keeps_the_rest():
     assert dict(zip(r.names, r.weights)) == {**SHAPED, "first_touch": 0.5, "own_goal": -2.0}
     with pytest.raises(ConfigError, match="reward.terms.fist: unknown term"):
         Reward(stage_reward(base, {"fist": 1.0}))
+
+
+# --- progress terms on scripted distances ----------------------------------------------------
+def distance_episode(ball_goal, ball_dist, touches, goal_at=None, cfg=EnvConfig()):
+    """ball_goal: the ball's distance to the goal at steps 0..T; ball_dist: (T+1, 2) each
+    attacker's distance to the ball; touches: (T, 2) -> Events per step."""
+    touched = np.zeros((1, 2), bool)
+    out = []
+    for t in range(1, len(ball_goal)):
+        d = {"ball_goal_distance_before": np.array([ball_goal[t - 1]]), "ball_goal_distance": np.array([ball_goal[t]]),
+             "ball_distance_before": np.array([ball_dist[t - 1]]), "ball_distance": np.array([ball_dist[t]])}
+        ev = combine(cfg, np.array([touches[t - 1]], bool), touched, np.array([t == goal_at]), np.array([False]),
+                     np.array([False]), np.array([t]), d)
+        touched = ev.touched
+        out.append(ev)
+    return out
+
+
+def term_values(name, events, **options):
+    r = Reward(RewardConfig(terms={name: {"weight": 1.0, **options}}))
+    return [float(r(ev)[0, 0]) for ev in events]
+
+
+BALL_GOAL = [5.0, 4.5, 4.5, 3.0, 3.5, 2.0]
+BALL_DIST = [(1.0, 3.0), (0.5, 3.0), (0.0, 2.0), (1.0, 1.0), (2.0, 0.0), (3.0, 0.5)]
+TOUCHES = [(0, 0), (1, 0), (0, 0), (0, 1), (0, 0)]
+
+
+def test_ball_progress_pays_metres_gained_and_its_gate_waits_for_every_touch():
+    events = distance_episode(BALL_GOAL, BALL_DIST, TOUCHES)
+    assert term_values("ball_progress", events) == pytest.approx([0.5, 0.0, 1.5, -0.5, 1.5])
+    # both attackers have touched from step 4 on (the step of the second touch is paid)
+    assert term_values("ball_progress", events, gate="all_touched") == pytest.approx([0, 0, 0, -0.5, 1.5])
+
+
+def test_ball_approach_stops_for_each_attacker_after_its_first_touch():
+    events = distance_episode(BALL_GOAL, BALL_DIST, TOUCHES)
+    # per step: attacker 0 gains 0.5, 0.5, -1, -1, -1; attacker 1 gains 0, 1, 1, 1, -0.5
+    assert term_values("ball_approach", events) == pytest.approx([0.5, 1.5, 0.0, 0.0, -1.5])
+    # attacker 0 touches at step 2 (paid), so its steps 3-5 are not; attacker 1 at step 4
+    assert term_values("ball_approach", events, gate="until_touched") == pytest.approx([0.5, 1.5, 1.0, 1.0, 0.0])
+    assert term_values("ball_approach", events, gate="until_touched", attackers=1) == pytest.approx(
+        [0.0, 1.0, 1.0, 1.0, 0.0])
+
+
+def test_potential_form_sums_to_the_discounted_potential_difference():
+    gamma = 0.9
+    events = distance_episode(BALL_GOAL, BALL_DIST, TOUCHES)  # truncated: no terminal step
+    paid = term_values("ball_progress", events, form="potential", gamma=gamma)
+    phi = [-d for d in BALL_GOAL]
+    assert paid == pytest.approx([gamma * phi[t + 1] - phi[t] for t in range(5)])
+    discounted = sum(gamma ** t * f for t, f in enumerate(paid))
+    assert discounted == pytest.approx(gamma ** 5 * phi[5] - phi[0])
+    # at a terminal step (a goal) the potential after it is 0, so the sum is -phi(s_0)
+    events = distance_episode(BALL_GOAL, BALL_DIST, TOUCHES, goal_at=5)
+    paid = term_values("ball_progress", events, form="potential", gamma=gamma)
+    assert sum(gamma ** t * f for t, f in enumerate(paid)) == pytest.approx(-phi[0])
+
+
+def test_solo_goal_fires_only_on_a_goal_before_every_attacker_touched():
+    solo = distance_episode(BALL_GOAL[:3], BALL_DIST[:3], TOUCHES[:2], goal_at=2)
+    assert term_values("solo_goal", solo) == [0.0, 1.0]
+    passed = distance_episode(BALL_GOAL, BALL_DIST, TOUCHES, goal_at=5)
+    assert term_values("solo_goal", passed) == [0.0] * 5
+    assert passed[-1].success[0]
+
+
+def test_a_stage_weight_override_keeps_the_terms_options():
+    from curriculum.orchestrator import stage_reward
+    base = RewardConfig(terms={"ball_progress": {"weight": 1.0, "gate": "all_touched"}})
+    assert stage_reward(base, {"ball_progress": 0.5}).terms["ball_progress"] == {"weight": 0.5, "gate": "all_touched"}

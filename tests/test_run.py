@@ -54,8 +54,11 @@ def test_a_tiny_three_stage_run_writes_every_file_consistently(tiny_run):
         assert float(r["return"]) == pytest.approx(float(r["extrinsic"]) + float(r["shaping"]))
         terms = float(r["r_goal_after_all_touched"]) + float(r["r_first_touch"]) + float(r["r_second_touch"])
         assert float(r["return"]) == pytest.approx(terms)
-        assert 1 <= int(r["length"]) <= 40
-        assert int(r["timeout"]) == (int(r["length"]) == 40 and not int(r["goal"]) and not int(r["own_goal"]))
+        assert 1 <= int(r["length"]) <= 10  # 1 s at 0.1 s a decision
+        # with throw-ins an episode ends by a goal or the time limit; a stage's first episodes
+        # (staggered) may time out before 10 steps
+        assert int(r["timeout"]) == (not int(r["goal"]) and not int(r["own_goal"]))
+        assert float(r["sim_seconds"]) == pytest.approx(int(r["env_steps"]) * 0.1)
     env_steps = [int(r["env_steps"]) for r in metrics]
     assert env_steps == sorted(env_steps)
     summary = json.loads((out / "summary.json").read_text())
@@ -82,9 +85,12 @@ def tiny_ppo_run(tmp_path_factory):
 def test_a_ppo_run_writes_its_updates_and_differs_from_reinforce(tiny_run, tiny_ppo_run):
     ppo, ref = tiny_ppo_run[0], tiny_run[0]
     updates = rows(ppo / "updates.csv")
-    # 4 envs, 6-step rollouts, 40-step episodes, 3 stages: several updates, each after 24 env steps
+    # 4 envs, 6-step rollouts, 10-step episodes, 3 stages: several updates, each after 24 env
+    # steps of its stage (a stage's partial rollout is dropped, so stages shift the grid)
     assert len(updates) >= 10
-    assert all(int(u["env_steps"]) % 24 == 0 for u in updates)
+    steps = [int(u["env_steps"]) for u in updates]
+    gaps = [b - a for a, b in zip(steps, steps[1:])]
+    assert steps[0] == 24 and all(g >= 24 for g in gaps) and gaps.count(24) >= len(gaps) - 2
     assert {"approx_kl", "clipfrac", "entropy", "explained_variance"} <= set(updates[0])
     assert [int(r["episode"]) for r in rows(ppo / "metrics.csv")] == list(range(1, 31))
     assert without_wall(rows(ppo / "metrics.csv")) != without_wall(rows(ref / "metrics.csv"))
@@ -190,6 +196,12 @@ def test_episodes_scale_shrinks_every_stage_and_keeps_the_shape(tmp_path):
     (["agent=ppo", "+agent.policy_lr=1e-3"], "agent.policy_lr: not an option of agent 'ppo'; its options: "),
     (["agent=ppo", "agent.clip_coef=-1"], "agent.clip_coef=-1.0: must be > 0"),
     (["curriculum.episodes_scale=0"], "curriculum.episodes_scale=0.0: must be > 0"),
+    (["env.control_timestep=-0.1"], "env.control_timestep=-0.1: must be > 0"),
+    (["env.control_timestep=0.0123"], "env.control_timestep=0.0123: must be a whole multiple of env.physics_timestep"),
+    (["+reward.terms.ball_progress.weight=1", "+reward.terms.ball_progress.gate=after_goal"],
+     "reward.terms.ball_progress.gate='after_goal': allowed none, all_touched"),
+    (["+reward.terms.ball_progress.weight=1", "+reward.terms.ball_progress.speed=2"],
+     "reward.terms.ball_progress.speed: not an option of term 'ball_progress'; its options: weight, gate"),
 ])
 def test_bad_config_fails_before_training_with_one_clear_message(override, needle, tmp_path):
     (tmp_path / "curriculum").mkdir()

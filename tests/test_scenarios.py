@@ -4,7 +4,8 @@ import pytest
 
 from envs import layout
 from envs.composer_backend import ComposerVecEnv
-from envs.config import ConfigError, EnvConfig, validate_env
+from config_error import ConfigError
+from envs.config import EnvConfig, validate_env
 from tests.scripted import FORWARD, fixed, scripted_env
 
 
@@ -151,3 +152,41 @@ def test_bad_env_values_name_the_key(field, value, needle):
     setattr(cfg, field, value)
     with pytest.raises(ConfigError, match=needle.replace("(", r"\(")):
         validate_env(cfg)
+
+
+def test_history_pieces_follow_touches_and_time_by_hand():
+    # attacker 0 rolls into the ball 1.5 m ahead; attacker 1 stays away: own flag, teammate flag, time
+    cfg = scripted_env(time_limit=2.0)  # 80 steps of 0.025 s
+    sl = layout.slices(2)
+    env, obs, events = run(cfg, lambda t: [FORWARD, (0, 0, 0)], 80)
+    first = next(t for t, ev in enumerate(events) if ev.touch[0, 0])
+    for t, ev in enumerate(events[:-1]):  # obs[t + 1] is the observation after step t
+        o = obs[t + 1]
+        touched0 = float(t >= first)
+        assert o[0, sl["own_touched"]][0] == touched0 and o[1, sl["teammate_touched"]][0] == touched0
+        assert o[1, sl["own_touched"]][0] == 0.0 and o[0, sl["teammate_touched"]][0] == 0.0
+        assert o[0, sl["time_left"]][0] == pytest.approx(1 - (t + 1) / 80)
+    assert obs[0, 0, sl["time_left"]][0] == 1.0 and obs[0, 0, sl["own_touched"]][0] == 0.0
+    # off: the first layout, 77 numbers, and the prefix of the observation is unchanged
+    cfg_off = scripted_env(time_limit=2.0, history_obs=False)
+    _, obs_off, _ = run(cfg_off, lambda t: [FORWARD, (0, 0, 0)], 5)
+    assert obs_off.shape[-1] == layout.obs_dim(2, history=False) == 77
+    np.testing.assert_array_equal(obs_off, obs[:6, :, :77])
+
+
+def test_distances_by_hand_at_the_start():
+    cfg = scripted_env(ball=(1.5, 0.0), a0=(0.0, 0.0, 0.0), a1=(-4.0, 3.0, 0.0))
+    env, _, events = run(cfg, lambda t: [(0, 0, 0)] * 2, 1)
+    ev = events[0]
+    goal_x = env.envs[0].task.arena.away_goal.mid[0]
+    assert ev.ball_goal_distance_before[0] == pytest.approx(goal_x - 1.5, abs=1e-3)
+    assert ev.ball_distance_before[0] == pytest.approx([1.5, np.hypot(5.5, 3.0)], abs=1e-3)
+    assert ev.ball_goal_distance[0] == pytest.approx(ev.ball_goal_distance_before[0], abs=1e-3)  # nobody moved it
+
+
+def test_a_goal_is_not_also_a_ball_out():
+    # attacker 0 dribbles the ball into the goal from close: goal, and ball_out stays 0 on that step
+    cfg = scripted_env(ball=(5.4, 0.0), a0=(4.4, 0.0, 0.0), success="goal")
+    _, _, events = run(cfg, lambda t: [FORWARD, (0, 0, 0)], 200)
+    assert events[-1].goal[0] and events[-1].done[0]
+    assert not any(ev.ball_out[0] for ev in events)

@@ -12,7 +12,7 @@ import pytest
 from optuna.distributions import CategoricalDistribution, FloatDistribution, IntDistribution
 from optuna.trial import TrialState
 
-from envs.config import ConfigError
+from config_error import ConfigError
 from sweeps import space
 from sweeps.shared_study import fail_stale_trials, heartbeats
 from sweeps.study import open_storage

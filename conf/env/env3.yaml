@@ -7,8 +7,9 @@ success: goal_after_all_touched
 pin_defenders: false
 ball_out: throw_in
 time_limit: 10.0
-control_timestep: 0.025
+control_timestep: 0.1     # s per decision (20 physics steps); dm_control's default is 0.025 (README)
 physics_timestep: 0.005
+history_obs: true         # own and teammate touched flags, time left (false: the 77-number layout)
 pitch_size: [12.0, 9.0]
 start:
   attackers: {x: [1.0, 3.5], y: [-3.0, 3.0], heading: [-0.4, 0.4]}

@@ -3,3 +3,4 @@ backend: composer
 num_envs: 4
 nthread: 1       # unused by composer
 torch_threads: 1
+stagger: true    # a new stage's first episodes start at random points of the time limit, not in lockstep

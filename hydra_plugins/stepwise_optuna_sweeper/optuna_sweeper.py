@@ -21,7 +21,7 @@ from hydra.plugins.sweeper import Sweeper
 from omegaconf import DictConfig, OmegaConf
 from optuna.trial import TrialState
 
-from envs.config import ConfigError
+from config_error import ConfigError
 from sweeps import space as search_space
 from sweeps.shared_study import (SWEEPER_ATTR, ask_lock, ask_trials, fail_orphans, fail_stale_trials, heartbeats,
                                  sweeper_id, worker_seed)

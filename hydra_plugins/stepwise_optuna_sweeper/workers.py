@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 from typing import List
 
-from envs.config import ConfigError
+from config_error import ConfigError
 
 log = logging.getLogger(__name__)
 WORKER_ENV = "STEPWISE_SWEEP_WORKER"  # set in a copy to its index (1..N-1); unset in the first process
