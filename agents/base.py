@@ -103,6 +103,7 @@ class Agent(ABC):
 
 
 AGENTS: Dict[str, tuple] = {}  # name -> (class, config dataclass)
+OBS_NORMS = ("slots", "plain")  # the agents' obs_norm option (agents/networks.py: ObsNorm)
 
 
 def register(name: str, config_cls):

@@ -24,7 +24,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from agents.base import Agent, Transition, one_of, positive, register
+from agents.base import OBS_NORMS, Agent, Transition, one_of, positive, register
 from agents.networks import ACTIVATIONS, ObsNorm, PerAttacker, RunningNorm, mlp, per_attacker
 from config_error import ConfigError
 
@@ -57,6 +57,7 @@ class PPOConfig:
     target_kl: Optional[float] = None
     normalize_advantage: bool = True
     normalize_obs: bool = True
+    obs_norm: str = "slots"  # slots: agents/networks.ObsNorm's stage-safe statistics; plain: one per column
     normalize_reward: bool = True
     value_norm: bool = False
     init_std: float = 0.6
@@ -74,6 +75,7 @@ class PPO(Agent):
     @staticmethod
     def validate(cfg: PPOConfig) -> None:
         one_of(cfg, "activation", ACTIVATIONS)
+        one_of(cfg, "obs_norm", OBS_NORMS)
         one_of(cfg, "squash", SQUASH)
         positive(cfg, "rollout_steps", "epochs", "minibatches", "lr", "clip_coef", "max_grad_norm", "init_std")
         for key in ("gamma", "gae_lambda"):
@@ -96,7 +98,7 @@ class PPO(Agent):
         self.critic = PerAttacker(lambda: mlp([critic_in, *cfg.critic_hidden, 1], cfg.activation, 1.0), n)
         self.log_std = nn.Parameter(torch.full((n, act_dim), float(np.log(cfg.init_std))))
         self._new_optimizer()
-        self.obs_norm = ObsNorm(obs_dim, obs_spec)
+        self.obs_norm = ObsNorm(obs_dim, obs_spec if cfg.obs_norm == "slots" else None)
         self.ret_norm = RunningNorm(())  # reward scaling: the running std of discounted returns
         self.value_norm = RunningNorm(())  # MAPPO's value normalisation of the critic's targets
         self.rng = np.random.default_rng(seed)

@@ -17,7 +17,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from agents.base import Agent, Transition, one_of, positive, register
+from agents.base import OBS_NORMS, Agent, Transition, one_of, positive, register
 from agents.networks import ACTIVATIONS, ObsNorm, PerAttacker, mlp, per_attacker
 from config_error import ConfigError
 
@@ -45,6 +45,7 @@ class ReinforceConfig:
     learn_std: bool = True
     shared_policy: bool = True
     normalize_obs: bool = True
+    obs_norm: str = "slots"  # slots: agents/networks.ObsNorm's stage-safe statistics; plain: one per column
     normalize_advantage: bool = True
     off_policy: str = "truncated_is"
     episodes_per_update: int = 4
@@ -73,6 +74,7 @@ class Reinforce(Agent):
     @staticmethod
     def validate(cfg: ReinforceConfig) -> None:
         one_of(cfg, "activation", ACTIVATIONS)
+        one_of(cfg, "obs_norm", OBS_NORMS)
         one_of(cfg, "policy_optimizer", OPTIMIZERS)
         one_of(cfg, "value_optimizer", OPTIMIZERS)
         one_of(cfg, "off_policy", OFF_POLICY)
@@ -94,7 +96,7 @@ class Reinforce(Agent):
         self.value_net = PerAttacker(lambda: mlp([obs_dim, *cfg.value_hidden, 1], cfg.activation, gains[1]), n)
         self.log_std = nn.Parameter(torch.full((n, act_dim), float(np.log(cfg.init_std))),
                                     requires_grad=cfg.learn_std)
-        self.norm = ObsNorm(obs_dim, obs_spec)
+        self.norm = ObsNorm(obs_dim, obs_spec if cfg.obs_norm == "slots" else None)
         self.rng = np.random.default_rng(seed)
         self.reset_optimizers()
         self.start_stage(num_envs, 400, reset_optimizer=False)

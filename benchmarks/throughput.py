@@ -2,30 +2,34 @@
 
     python benchmarks/throughput.py [--seconds 3] [--threads 2] [--sizes 1,16,64,256]
 
-Prints, for 2v0, 2v1 and 2v2: composer control steps/s (1 env); the batch backend's
-control steps/s summed over N environments (observations and events included);
-raw mujoco.batch stepping of the same compiled model (5 substeps per control step,
-nothing else) as the ceiling; and end-to-end training env-steps/s of each agent
-(its default config, plus its bf16 variant with --bf16), as a share of the batch
-backend's own rate at the training N, which is the issue's target (>= 70%).
+Prints, for 2v0, 2v1 and 2v2 at the default decision rate: composer control steps/s
+(1 env); the batch backend's control steps/s summed over N environments (observations
+and events included); raw mujoco.batch stepping of the same compiled model (the
+substeps of a control step, nothing else) as the ceiling; and training env-steps/s of
+each agent as users get it: `python run.py` itself, in a subprocess, with a run
+directory in a temporary folder (its env_steps / wall_seconds from summary.json), as a
+share of stepping alone at the same N measured just before and after it.
 
-    python benchmarks/throughput.py --sizes 32 --agents reinforce,ppo --bf16
+    python benchmarks/throughput.py --sizes 32 --episodes 1200 --agents reinforce,ppo
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "disable")
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from agents import Transition, agent_config, make_agent  # noqa: E402
 from envs.batch_backend import BatchVecEnv  # noqa: E402
 from envs.composer_backend import ComposerVecEnv  # noqa: E402
 from envs.config import EnvConfig  # noqa: E402
@@ -62,23 +66,17 @@ def raw_rate(cfg, n, threads, seconds):
     return timed(lambda: [env.batch.step(nstep=1) for _ in range(substeps)], seconds, n)
 
 
-def training_rate(cfg, n, threads, seconds, agent_overrides):
-    """The orchestrator's loop without the run directory: act, step, reward, learn."""
-    env = BatchVecEnv(cfg, n, 0, nthread=threads)
-    agent = make_agent(agent_config(agent_overrides), env.obs_dim, n)
-    agent.start_stage(n, cfg.max_steps, reset_optimizer=False)
-    agent.update_threads = threads  # as the orchestrator does
-    obs = env.reset()
-
-    def step():
-        nonlocal obs
-        actions = agent.act(obs)
-        nxt, ev, final = env.step(actions)
-        reward = 10.0 * ev.success + ev.first_touch_by.sum(1)
-        agent.step(Transition(obs, actions, reward, ev.terminated, ev.timeout, final))
-        obs = nxt
-    # long enough for several updates of each agent (a 390-step episode; a 128-step rollout)
-    return timed(step, seconds, n)
+def training_rate(defenders: int, n: int, threads: int, episodes: int, agent: str, extra=()) -> float:
+    """python run.py on one stage of Env 3 with `defenders` (no evaluations: training only);
+    control steps/s from its summary."""
+    with tempfile.TemporaryDirectory() as tmp:
+        args = [sys.executable, str(ROOT / "run.py"), "env=env3", "curriculum=single", f"agent={agent}",
+                f"+curriculum.stages.train.env.defenders={defenders}",
+                f"curriculum.stages.train.episodes={episodes}", f"sim.num_envs={n}", f"sim.nthread={threads}",
+                "progress=false", "eval.every=0", f"hydra.run.dir={tmp}/run", *extra]
+        subprocess.run(args, cwd=ROOT, check=True, capture_output=True)
+        summary = json.loads((Path(tmp) / "run" / "summary.json").read_text())
+    return summary["env_steps"] / summary["wall_seconds"]
 
 
 def main():
@@ -87,13 +85,15 @@ def main():
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--sizes", default="1,16,64,256")
     p.add_argument("--train-envs", type=int, default=32)
+    p.add_argument("--episodes", type=int, default=1200, help="training episodes per run.py run")
     p.add_argument("--agents", default="reinforce,ppo")
-    p.add_argument("--bf16", action="store_true", help="also measure each agent with bf16=true")
+    p.add_argument("--bf16", action="store_true", help="also measure each agent with agent.bf16=true")
     p.add_argument("--defenders", default="0,1,2")
     args = p.parse_args()
     torch.set_num_threads(1)
     sizes = [int(s) for s in args.sizes.split(",")]
-    print(f"threads={args.threads}, {args.seconds:.0f} s per cell; control steps/s summed over environments")
+    print(f"threads={args.threads}, {args.seconds:.0f} s per cell, control_timestep {EnvConfig().control_timestep} s; "
+          "control steps/s summed over environments")
     print("| scenario | backend | N | steps/s | x composer | % of ceiling |")
     print("| --- | --- | --- | --- | --- | --- |")
     for d in (int(x) for x in args.defenders.split(",")):
@@ -106,15 +106,15 @@ def main():
             bat = batch_rate(cfg, n, args.threads, args.seconds)
             print(f"| {name} | raw mj_step (ceiling) | {n} | {raw:.0f} | {raw / comp:.1f} | 100 |")
             print(f"| {name} | batch + obs + events | {n} | {bat:.0f} | {bat / comp:.1f} | {100 * bat / raw:.0f} |")
-        # stepping alone at the training N, measured beside the training rows
-        alone = batch_rate(cfg, args.train_envs, args.threads, args.seconds)
-        print(f"| {name} | batch + obs + events | {args.train_envs} | {alone:.0f} | {alone / comp:.1f} | "
-              f"(training's reference) |")
         for agent in args.agents.split(","):
             for bf16 in ([False, True] if args.bf16 else [False]):
-                tr = training_rate(cfg, args.train_envs, args.threads, args.seconds * 4,
-                                   {"name": agent, "bf16": bf16})
-                label = f"training ({agent}{', bf16' if bf16 else ''})"
+                before = batch_rate(cfg, args.train_envs, args.threads, args.seconds)
+                tr = training_rate(d, args.train_envs, args.threads, args.episodes, agent,
+                                   ["agent.bf16=true"] if bf16 else [])
+                alone = (before + batch_rate(cfg, args.train_envs, args.threads, args.seconds)) / 2
+                label = f"python run.py ({agent}{', bf16' if bf16 else ''})"
+                print(f"| {name} | batch + obs + events | {args.train_envs} | {alone:.0f} | {alone / comp:.1f} | "
+                      f"(stepping alone, before and after) |")
                 print(f"| {name} | {label} | {args.train_envs} | {tr:.0f} | {tr / comp:.1f} | "
                       f"{100 * tr / alone:.0f}% of stepping alone |")
         sys.stdout.flush()

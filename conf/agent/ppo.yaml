@@ -24,6 +24,7 @@ max_grad_norm: 0.5         # C; over every trained parameter
 target_kl: null            # C: off; a number stops an update's epochs early
 normalize_advantage: true  # C, M (per minibatch)
 normalize_obs: true        # C: running mean/std, clipped at 10
+obs_norm: slots            # S: slots = flags unscaled, defender slots from present rows only (README); plain = before
 normalize_reward: true     # C: divide by the running std of the discounted return
 value_norm: false          # M: normalise the critic's targets (running mean/std)
 init_std: 0.6              # S: CleanRL starts at 1.0, which with clip grew to 2.4 here (bang-bang, no learning)

@@ -18,6 +18,7 @@ orthogonal_init: false    # true: orthogonal weights, policy output gain 0.01 (C
 learn_std: true           # false: keep init_std fixed
 shared_policy: true       # false: one policy and value network per attacker
 normalize_obs: true       # running mean/std of observations before the networks
+obs_norm: slots            # S: slots = flags unscaled, defender slots from present rows only (README); plain = before
 normalize_advantage: true # advantages scaled to mean 0, std 1 in each update (false shipped)
 off_policy: truncated_is  # none | truncated_is: weight each step by min(1, pi_now / pi_acting), since
                           # with N environments an episode's early steps were taken by older policies

@@ -31,7 +31,7 @@ from . import workers as sweep_workers
 
 log = logging.getLogger(__name__)
 METRICS = ("objective", "final_success_rate", "last_eval_success_rate", "episodes", "env_steps",
-           "wall_seconds")
+           "sim_seconds", "wall_seconds")
 
 
 def _quote(value: str) -> str:

@@ -7,7 +7,7 @@ study_name: stepwise
 storage: null            # null: <sweep dir>/optuna.journal (JournalFileBackend, no server); a path; or an RDB URL
 heartbeat: 60            # RDB only: seconds between running trials' heartbeats; a trial silent for 2x this is failed
 direction: maximize      # or [maximize, minimize] with two metrics
-metrics: [objective]     # summary.json numbers: objective, final_success_rate, last_eval_success_rate, episodes, env_steps, wall_seconds
+metrics: [objective]     # summary.json numbers: objective, final_success_rate, last_eval_success_rate, episodes, env_steps, sim_seconds, wall_seconds
 n_trials: 20             # trials in the study in all (earlier sweeps and other processes count)
 n_jobs: 1                # trials per launcher batch (with hydra/launcher=joblib: run in parallel)
 workers: 1               # sweeper processes sharing the study, each starting a trial when its last ends
