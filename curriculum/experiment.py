@@ -13,6 +13,9 @@ from loggers.base import LoggerConfig, validate_logger
 from rewards import RewardConfig
 
 OBJECTIVES = ("auto", "eval", "train")
+# options added since runs were first published, with the value that reproduces a run whose
+# saved config lacks them (today's defaults would change what it did)
+INTRODUCED = {"env.history_obs": False, "sim.stagger": False}
 
 
 @dataclass

@@ -70,3 +70,20 @@ def test_throw_ins_match_composer():
     cfg = scripted_env(a0=(0.0, 1.6, np.pi / 2), ball=(0.0, 3.0), time_limit=2.0)
     counts = compare(cfg, np.tile(np.array(FORWARD), (160, 2, 2, 1)))
     assert counts["ball_out"] > 0
+
+
+def test_staggered_starts_end_first_episodes_at_their_offsets_on_both_backends():
+    cfg = EnvConfig(defenders=0, time_limit=1.0)  # 10 decisions; idle walkers never score
+    offsets = np.array([0, 3, 7])
+    ends = []
+    for env in (ComposerVecEnv(cfg, 3, 0), BatchVecEnv(cfg, 3, 0, nthread=1)):
+        env.reset()
+        obs = env.stagger(offsets)
+        np.testing.assert_allclose(obs[:, 0, -1], 1 - offsets / 10)  # time_left follows the offset
+        first_end = np.full(3, -1)
+        for t in range(1, 11):
+            _, ev, _ = env.step(np.zeros((3, 2, 3)))
+            first_end[(first_end < 0) & ev.done] = t
+        ends.append(first_end)
+    np.testing.assert_array_equal(ends[0], [10, 7, 3])
+    np.testing.assert_array_equal(ends[1], ends[0])

@@ -59,6 +59,9 @@ def test_a_tiny_three_stage_run_writes_every_file_consistently(tiny_run):
         # (staggered) may time out before 10 steps
         assert int(r["timeout"]) == (not int(r["goal"]) and not int(r["own_goal"]))
         assert float(r["sim_seconds"]) == pytest.approx(int(r["env_steps"]) * 0.1)
+    for s in stages:  # staggered starts: a stage's environments do not end their first episodes together
+        first = [int(r["length"]) for r in metrics if r["stage_name"] == s["name"]][:4]
+        assert len(set(first)) > 1, first
     env_steps = [int(r["env_steps"]) for r in metrics]
     assert env_steps == sorted(env_steps)
     summary = json.loads((out / "summary.json").read_text())

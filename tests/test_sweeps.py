@@ -55,9 +55,9 @@ def test_a_tiny_study_completes_its_trials_and_a_second_sweep_continues_it(tmp_p
     assert [(t.number, t.state) for t in done] == [(0, TrialState.COMPLETE), (1, TrialState.COMPLETE)]
     for t in done:
         run_dir = tmp_path / f"trial_{t.number}"
-        # 4 envs end their episodes together, so evaluations run at episodes 4 and 8 and report
-        # at their scheduled points 3 and 6
-        assert [e.split(",")[1] for e in (run_dir / "eval.csv").read_text().split()[1:]] == ["4", "8"]
+        # staggered starts: the 4 envs end their episodes at different steps, so evaluations run
+        # at the scheduled episodes 3 and 6 (in lockstep they ran at 4 and 8), and report there
+        assert [e.split(",")[1] for e in (run_dir / "eval.csv").read_text().split()[1:]] == ["3", "6"]
         assert list(t.intermediate_values) == [3, 6]
         assert t.user_attrs["run_dir"] == str(run_dir)
         assert json.loads((run_dir / "trial.json").read_text())["number"] == t.number

@@ -1,0 +1,12 @@
+- agent=ppo
+- env=env3
+- reward=shaped
+- curriculum=single
+- +curriculum.stages.train.env.defenders=0
+- eval.every=500
+- eval.episodes=64
+- seed=0
+- sim.nthread=1
+- progress=False
+- env.control_timestep=0.1
+- curriculum.stages.train.episodes=2000
