@@ -72,6 +72,7 @@ def sweep_job(cfg: ExperimentConfig, run_dir: Path) -> float:
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")
 def main(cfg) -> float:
     hydra_cfg = HydraConfig.get()
+    logging.getLogger("absl").setLevel(logging.WARNING)  # dm_control's start-up INFO lines
     try:
         check_stage_keys(cfg.curriculum.stages)
         return sweep_job(OmegaConf.to_object(cfg), Path(hydra_cfg.runtime.output_dir))

@@ -43,7 +43,7 @@ class PPOConfig:
     shared_policy: bool = True
     centralized_critic: bool = False
     rollout_steps: int = 128
-    epochs: int = 4
+    epochs: int = 8
     minibatches: int = 8
     lr: float = 3e-4
     lr_anneal_steps: int = 0
@@ -51,7 +51,7 @@ class PPOConfig:
     gae_lambda: float = 0.95
     clip_coef: float = 0.2
     clip_value: bool = True
-    ent_coef: float = 0.01
+    ent_coef: float = 0.0
     vf_coef: float = 0.5
     max_grad_norm: float = 0.5
     target_kl: Optional[float] = None

@@ -148,11 +148,11 @@ def test_orthogonal_init_gives_reinforce_a_first_policy_with_a_mean_near_zero(or
     assert (np.abs(mean).max() > 0.05) == biased
 
 
-def test_ppo_std_holds_when_rewards_ignore_the_actions():
-    # the review's probe: random observations and rewards, 16 envs x 128 steps; with 8 epochs and
-    # ent_coef 0 the std fell 0.600 -> 0.55 in 24 updates (the epochs overfit the noise); with the
-    # defaults (4 epochs, ent_coef 0.01) it holds
-    def final_std(**over):
+def test_ppo_std_holds_with_an_entropy_bonus_when_rewards_ignore_the_actions():
+    # the review's probe: random observations and rewards, 16 envs x 128 steps; with the defaults
+    # (8 epochs, ent_coef 0, chosen on the task) the std falls 0.600 -> 0.55 in 24 updates: the
+    # epochs fit the noise. ent_coef 0.01 with 4 epochs holds it (it learned Env 3 more slowly)
+    def stds(**over):
         agent = make_agent({"name": "ppo", **over}, obs_dim=80, num_envs=16)
         rng = np.random.default_rng(0)
         obs, out = rng.standard_normal((16, 2, 80)), []
@@ -164,10 +164,10 @@ def test_ppo_std_holds_when_rewards_ignore_the_actions():
             if stats:
                 out.append(stats["std"])
         return out
-    start = float(np.exp(np.log(make_agent({"name": "ppo"}, obs_dim=80, num_envs=16).cfg.init_std)))
-    held = final_std()
+    start = make_agent({"name": "ppo"}, obs_dim=80, num_envs=16).cfg.init_std
+    held = stds(ent_coef=0.01, epochs=4)
     assert min(held) > start * 0.98, held
-    assert final_std(ent_coef=0.0, epochs=8)[-1] < start * 0.96  # the probe can fail: the old defaults fall
+    assert stds()[-1] < start * 0.96  # the probe can fail: the defaults' std falls
 
 
 def test_observation_norm_survives_a_stage_that_adds_defenders():

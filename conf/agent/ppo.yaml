@@ -8,8 +8,10 @@ activation: tanh           # C  (tanh | relu)
 shared_policy: true        # M: parameter sharing between homogeneous agents; false: one network each
 centralized_critic: false  # M: true = MAPPO (the critic sees every attacker's observation, own first)
 rollout_steps: 128         # C: num_steps 128 per env in the Atari/vector setting (T); x N envs x 2 attackers
-epochs: 4                  # S: C has 10, M 5-15; with rewards that ignore the actions 8 epochs (and ent_coef
-                           #    0.01) let the std drift 0.600 -> 0.589 in 24 updates, 4 held it at 0.596-0.607
+epochs: 8                  # S: C has 10, M 5-15. Env 3 / 0 defenders at 0.1 s, 5000 episodes, 3 seeds: 8 epochs
+                           #    and ent_coef 0 reached 0.66/0.59/0.44 evaluated (training 57% over the last 500);
+                           #    4 epochs and 0.01, which hold the std when rewards ignore the actions, 0.44/0.56/0.38
+                           #    (48%); 8 and 0.01 0.42/0.53 (43%) (README, "learners that learn")
 minibatches: 8             # C: 32 for 2048 samples; 8 gives 1024 env-steps per minibatch here
 lr: 3.0e-4                 # C
 lr_anneal_steps: 0         # C anneals to 0 over the run; here: env steps to anneal over, 0 = constant
@@ -17,8 +19,9 @@ gamma: 0.99                # C; also the paper's discount
 gae_lambda: 0.95           # C, M
 clip_coef: 0.2             # C, M (M: <= 0.2)
 clip_value: true           # C (clip_vloss); M: value clipping with the same epsilon
-ent_coef: 0.01             # M; S: with 0 (C) and rewards that ignore the actions the std fell 0.600 -> 0.551-0.556
-                           #    in 24 updates (3 seeds; tests/test_agents.py's probe), with 0.01 and 4 epochs it held
+ent_coef: 0.0              # C; S: see epochs. With 0 and rewards that ignore the actions the std falls 0.600 -> 0.55
+                           #    in 24 updates (tests/test_agents.py's probe); on the task it fell 0.60 -> 0.42 over
+                           #    5000 episodes at 0.1 s (0.10-0.15 in the published 0.025 s runs)
 vf_coef: 0.5               # C
 max_grad_norm: 0.5         # C; over every trained parameter
 target_kl: null            # C: off; a number stops an update's epochs early
