@@ -135,6 +135,7 @@ def final_task(run: Run) -> dict:
     if stages:
         env.update(stages[-1].get("env") or {})
     env.pop("name", None)
+    env.pop("history_obs", None)  # what the learner sees, not what the task is
     ev = run.config.get("eval", {})
     return {"env": env, "eval.episodes": ev.get("episodes"), "eval.greedy": ev.get("greedy")}
 

@@ -194,3 +194,26 @@ def test_observation_norm_survives_a_stage_that_adds_defenders():
     assert (norm(obs)[..., slot] == 0).all()
     norm.update(first)
     assert norm.count[sl["opponent_0_ego_position"].start] == pytest.approx(16, abs=0.01)
+
+
+def test_value_norm_clips_around_the_critics_own_outputs_at_act_time():
+    # the clip centre must be what the critic output when it acted, in its own units; before,
+    # it was the value de-normalised with the old statistics and re-normalised with new ones
+    agent = make_agent({**SMALL["ppo"], "value_norm": True, "clip_value": True}, obs_dim=3, num_envs=4)
+    rng = np.random.default_rng(0)
+    obs = rng.standard_normal((4, 2, 3))
+    for _ in range(8 * 3):  # three rollouts: value_norm's statistics move at every update
+        a = agent.act(obs)
+        x, _, _, value, out = agent.last
+        with torch.no_grad():
+            np.testing.assert_allclose(out.numpy(), agent._critic_out(x).numpy(), atol=1e-6)
+            mean, std = float(agent.value_norm.mean), float(agent.value_norm.std)
+            np.testing.assert_allclose(value.numpy(), out.numpy() * std + mean, rtol=1e-5, atol=1e-5)
+        step(agent, obs, a, 5.0 + rng.standard_normal(4), np.zeros(4, bool))
+    assert agent.value_norm.count > 100 and abs(float(agent.value_norm.mean)) > 0.1
+    # in the loss, an unchanged critic sits at the centre: clipped and unclipped terms agree
+    v = torch.tensor([0.3, -0.2])
+    target = torch.tensor([1.0, 1.0])
+    m, s = float(agent.value_norm.mean), float(agent.value_norm.std)
+    expected = 0.5 * float((((v - (target - m) / s)) ** 2).mean())
+    assert float(agent._value_loss(v, target, v.clone())) == pytest.approx(expected, rel=1e-5)

@@ -1,0 +1,10 @@
+- sim.nthread=1
+- progress=False
+- eval.every=500
+- eval.episodes=64
+- seed=0
+- env=env2
+- curriculum=single
+- reward=shaped
+- agent=ppo
+- curriculum.stages.train.episodes=10000

@@ -1,0 +1,13 @@
+- sim.nthread=1
+- progress=False
+- eval.every=500
+- eval.episodes=64
+- seed=0
+- env=env3
+- curriculum=single
+- +curriculum.stages.train.env.defenders=0
+- agent=ppo
+- agent.ent_coef=0.0
+- agent.epochs=8
+- reward=shaped
+- curriculum.stages.train.episodes=5000
