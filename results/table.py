@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 from pathlib import Path
 from typing import Dict, List
 
@@ -84,7 +85,11 @@ def add_differences(rows: List[dict], baseline: str, n_boot: int, n_perm: int) -
     finished label contains), the difference in final success and in AUC from the baseline with
     a 95% bootstrap interval over seeds and a permutation-test p-value, added to its row."""
     finished = [r for r in rows if r["status"] == "finished"]
-    matches = [r for r in finished if r["condition"] == baseline] or [r for r in finished if baseline in r["condition"]]
+    # key=value pairs separated by commas or spaces (--baseline agent=ppo,reward=sparse needs no quotes)
+    pairs = set(re.split(r"[,\s]+", baseline.strip()))
+    matches = ([r for r in finished if r["condition"] == baseline]
+               or [r for r in finished if pairs <= set(r["condition"].split())]
+               or [r for r in finished if baseline in r["condition"]])
     if len(matches) != 1:
         labels = "; ".join(r["condition"] for r in finished)
         raise CompareError(f"--baseline {baseline!r} matches {len(matches)} finished conditions; "

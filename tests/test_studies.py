@@ -220,3 +220,18 @@ def test_compare_at_final_stage_episodes_picks_each_runs_evaluation_by_hand(tmp_
                           "--baseline", "curriculum=none", "--out", str(tmp_path / "cmp6")],
                          cwd=ROOT, capture_output=True, text=True)
     assert res.returncode == 2 and "fewer final-stage episodes" in res.stderr
+
+
+def test_a_baseline_named_by_comma_separated_pairs_needs_no_quotes(tmp_path):
+    study = ROOT / "docs" / "results" / "decision_rate"
+    ok = subprocess.run([sys.executable, "compare.py", str(study), "--mixed-tasks", "--no-plots", "--baseline",
+                         "agent=ppo,env.control_timestep=0.1", "--out", str(tmp_path / "a")],
+                        cwd=ROOT, capture_output=True, text=True)
+    assert ok.returncode == 0, ok.stderr[-1500:]
+    rows_ = list(csv.DictReader(open(tmp_path / "a" / "results.csv")))
+    base = [r for r in rows_ if not r.get("diff_final")]
+    assert len(base) == 1 and "agent=ppo" in base[0]["condition"] and "control_timestep=0.1" in base[0]["condition"]
+    bad = subprocess.run([sys.executable, "compare.py", str(study), "--mixed-tasks", "--no-plots", "--baseline",
+                          "agent=sac", "--out", str(tmp_path / "b")], cwd=ROOT, capture_output=True, text=True)
+    assert bad.returncode == 2 and "agent=sac" in bad.stderr and "agent=reinforce" in bad.stderr
+    assert len(bad.stderr.strip().splitlines()) == 1
