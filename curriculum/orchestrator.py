@@ -16,6 +16,7 @@ from typing import Callable, Optional
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 from agents import Transition, make_agent
 from curriculum.experiment import ExperimentConfig
@@ -50,25 +51,28 @@ def stage_reward(base: RewardConfig, overrides) -> RewardConfig:
 
 
 class Progress:
-    """One refreshing terminal line when stderr is a TTY; otherwise only stage changes."""
+    """A tqdm bar on stderr when it is a TTY (episodes, a smoothed rate, ETA once it has one,
+    stage, success over the window, steps/s); otherwise only the stage changes are printed."""
 
-    def __init__(self, enabled: bool, planned: int):
-        self.tty = enabled and sys.stderr.isatty()
-        self.planned, self.last = planned, 0.0
+    def __init__(self, enabled: bool, planned: int, done: int = 0):
+        self.bar = tqdm(total=planned, initial=done, unit="ep", smoothing=0.05, dynamic_ncols=True,
+                        disable=not (enabled and sys.stderr.isatty()), file=sys.stderr)
 
-    def update(self, stage, episode, rate, steps_per_s, start_time) -> None:
-        now = time.time()
-        if not self.tty or now - self.last < 0.5:
+    def update(self, stage, episode, rate, steps_per_s) -> None:
+        if self.bar.disable or episode == self.bar.n:
             return
-        self.last = now
-        eta = (self.planned - episode) * (now - start_time) / episode if episode else float("nan")
-        sys.stderr.write(f"\r[{stage}] episode {episode}/{self.planned}  success {rate:5.1%}  "
-                         f"{steps_per_s:7.0f} steps/s  ETA {eta / 60:6.1f} min ")
-        sys.stderr.flush()
+        self.bar.set_postfix_str(f"{stage}  success {rate:5.1%}  {steps_per_s:6.0f} steps/s", refresh=False)
+        self.bar.update(episode - self.bar.n)
 
     def message(self, text: str) -> None:
-        sys.stderr.write(("\n" if self.tty else "") + text + "\n")
-        sys.stderr.flush()
+        if self.bar.disable:
+            sys.stderr.write(text + "\n")
+            sys.stderr.flush()
+        else:
+            self.bar.write(text, file=sys.stderr)
+
+    def close(self) -> None:
+        self.bar.close()
 
 
 class Orchestrator:
@@ -113,7 +117,7 @@ class Orchestrator:
         if checkpoint is not None:  # the view again from the rows the checkpoint kept
             self.log.rebuild(*(read_rows(self.run_dir / f) for f in ("metrics.csv", "eval.csv", "updates.csv")))
         self.planned = sum(s.episodes if s.episodes is not None else s.max_episodes for _, s in self.stages)
-        self.progress = Progress(cfg.progress, self.planned)
+        self.progress = Progress(cfg.progress, self.planned, self.state["episodes"])
 
     # --- the run ------------------------------------------------------------------
     def run(self) -> dict:
@@ -129,6 +133,7 @@ class Orchestrator:
         finally:
             for log in (self.metrics, self.evals, self.updates):
                 log.close()
+            self.progress.close()
         summary = self._summary(status)
         if reason:
             summary["reason"] = reason
@@ -207,7 +212,7 @@ class Orchestrator:
                 self._checkpoint(env, obs, acc, length, promo)
                 next_checkpoint += cfg.checkpoint_every
             self.progress.update(name, st["episodes"], promo.success_rate(),
-                                 rate_steps / max(time.time() - rate_t0, 1e-9), self.t0)
+                                 rate_steps / max(time.time() - rate_t0, 1e-9))
         env.close()
 
     def _write_row(self, si, name, stage_episode, ev, i, acc_i, reward, length) -> None:
@@ -265,15 +270,19 @@ class Orchestrator:
         rate = float(success.mean())
         st["evals"] += 1
         st["last_eval"] = rate
-        row = {"eval": k, "episode": st["episodes"], "stage": si, "stage_name": name,
-               "final_stage_episode": stage_episodes if final else 0, "env_steps": st["env_steps"],
+        # recorded at its scheduled episode k * eval.every: environments that end in the same step
+        # can carry the count a few episodes past it, and seeds should share one x grid
+        scheduled = cfg.eval.every * (st["episodes"] // cfg.eval.every)
+        late = st["episodes"] - scheduled
+        row = {"eval": k, "episode": scheduled, "stage": si, "stage_name": name,
+               "final_stage_episode": max(stage_episodes - late, 0) if final else 0, "env_steps": st["env_steps"],
                "sim_seconds": round(st["sim_seconds"], 3),
                "success_rate": rate, "mean_return": float(ret.mean()), "mean_length": float(length.mean())}
         self.evals.write(row)
         self.log.evaluation(row)
         self.evals.flush()
-        if self.report is not None:  # at the scheduled point k * eval.every, the same steps in every trial
-            self.report(cfg.eval.every * (st["episodes"] // cfg.eval.every), rate)
+        if self.report is not None:  # at the scheduled point, the same steps in every trial
+            self.report(scheduled, rate)
 
     def _checkpoint(self, env, obs, acc, length, promo) -> None:
         """Everything the loop needs to go on exactly; env None at a stage boundary. Composer

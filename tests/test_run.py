@@ -228,3 +228,13 @@ def test_a_diverging_learner_stops_with_a_clear_message_and_a_failed_summary(div
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "failed" and "NaN in the learner" in summary["reason"]
     assert len(rows(out / "metrics.csv")) < 200
+
+
+def test_evaluations_of_two_seeds_share_one_episode_grid(tiny_run, tmp_path):
+    other = tmp_path / "seed1"
+    res = run(TINY + ["seed=1", f"hydra.run.dir={other}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    grid = [[int(r["episode"]) for r in rows(d / "eval.csv")] for d in (tiny_run[0], other)]
+    assert grid[0] == grid[1] == [8, 16, 24]  # eval.every=8 over 30 episodes
+    finals = [int(r["final_stage_episode"]) for r in rows(other / "eval.csv")]
+    assert finals == [0, 0, 5]  # the final stage starts at episode 20: 24 is its 5th
