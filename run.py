@@ -3,7 +3,8 @@
 Composes conf/config.yaml with Hydra, validates it, runs the curriculum and
 returns the run's objective (a float) for sweepers. `resume=<run dir>`
 continues a stopped run from its last checkpoint, with the config saved in
-that directory (other overrides are ignored).
+that directory (other overrides are ignored); `rerun=<run dir> [key=value ...]` runs
+a run again from its saved config into a new directory (curriculum/rerun.py).
 """
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ from omegaconf import OmegaConf  # noqa: E402
 
 from curriculum.experiment import ExperimentConfig, saved_config, validate  # noqa: E402
 from curriculum.orchestrator import Orchestrator, TrainingError  # noqa: E402
+from curriculum.rerun import prepare, rerun_config  # noqa: E402
 from curriculum.restart import previous  # noqa: E402
 from curriculum.run_dir import RunDirError, load_checkpoint  # noqa: E402
 from curriculum.stages import check_stage_keys  # noqa: E402
@@ -47,6 +49,14 @@ def resume_run(run_dir: str) -> float:
     cfg = saved_config(path, f"resume={run_dir}")
     # a sweep's trial was told its end by the sweeper, so a resumed run reports to nobody
     return float(train(cfg, path, checkpoint=checkpoint)["objective"])
+
+
+def rerun(source: str, overrides) -> float:
+    cfg, out = rerun_config(source, overrides)
+    validate(cfg)
+    prepare(cfg, out, source, overrides)
+    print(f"stepwise: rerunning {source} into {out}", file=sys.stderr)
+    return float(train(cfg, out)["objective"])
 
 
 def sweep_job(cfg: ExperimentConfig, run_dir: Path) -> float:
@@ -83,18 +93,21 @@ def main(cfg) -> float:
         fail(str(e))
 
 
-def _resume_arg(argv):
+def _arg(argv, key):
     for arg in argv[1:]:
-        if arg.startswith("resume=") and arg != "resume=null":
+        if arg.startswith(f"{key}=") and arg != f"{key}=null":
             return arg.split("=", 1)[1]
     return None
 
 
 if __name__ == "__main__":
-    target = _resume_arg(sys.argv)
-    if target:  # before Hydra, so nothing is created or overwritten in the run directory
+    target, source = _arg(sys.argv, "resume"), _arg(sys.argv, "rerun")
+    if target or source:  # before Hydra, so nothing is created or overwritten in a run directory
         try:
-            print(resume_run(target))
+            if target:
+                print(resume_run(target))
+            else:
+                print(rerun(source, [a for a in sys.argv[1:] if not a.startswith("rerun=")]))
         except (ConfigError, RunDirError, TrainingError) as e:
             fail(str(e))
     else:

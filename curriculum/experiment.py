@@ -13,9 +13,23 @@ from loggers.base import LoggerConfig, validate_logger
 from rewards import RewardConfig
 
 OBJECTIVES = ("auto", "eval", "train")
-# options added since runs were first published, with the value that reproduces a run whose
-# saved config lacks them (today's defaults would change what it did)
-INTRODUCED = {"env.history_obs": False, "sim.stagger": False}
+# Options added since runs were first published: a run whose saved config lacks the marker
+# key predates them all, and these values reproduce what it did (today's defaults would not).
+# A run made later but before agent.obs_norm existed used the stage-safe default, so that key
+# is filled only when the marker is missing too.
+INTRODUCED = [("env.history_obs", {"env.history_obs": False, "sim.stagger": False, "agent.obs_norm": "plain"})]
+
+
+def fill_introduced(config) -> None:
+    """Set, in a saved config (an OmegaConf node), the INTRODUCED values its run predates."""
+    from omegaconf import OmegaConf
+    absent = "<absent>"
+    for marker, values in INTRODUCED:
+        if OmegaConf.select(config, marker, default=absent) != absent:
+            continue
+        for key, value in values.items():
+            if OmegaConf.select(config, key, default=absent) == absent:
+                OmegaConf.update(config, key, value, force_add=True)
 
 
 @dataclass

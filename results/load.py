@@ -86,11 +86,9 @@ def with_defaults(config) -> dict:
     """The run's config with the options added to stepwise since it was made: at the value that
     reproduces it where a default changed behaviour (experiment.INTRODUCED), else at their
     defaults, so an old run does not differ from a new one by a key it never had."""
-    from curriculum.experiment import INTRODUCED
+    from curriculum.experiment import fill_introduced
     config = OmegaConf.create(OmegaConf.to_container(config)) if config is not None else OmegaConf.create()
-    for key, value in INTRODUCED.items():
-        if OmegaConf.select(config, key, default="<absent>") == "<absent>":
-            OmegaConf.update(config, key, value, force_add=True)
+    fill_introduced(config)
     return OmegaConf.to_container(OmegaConf.merge(_defaults(), config), resolve=False)
 
 

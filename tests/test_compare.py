@@ -175,3 +175,15 @@ def test_compare_refuses_what_it_cannot_compare(multirun, tmp_path):
     assert res.returncode == 2 and f"{mixed / '1' / 'summary.json'} is corrupt" in res.stderr, res.stderr
     res = run([str(multirun), "--level", "2"], script="compare.py")
     assert res.returncode == 2 and "--level=2.0: must be in [0, 1]" in res.stderr
+
+
+def test_options_a_run_predates_get_the_values_that_reproduce_it():
+    from omegaconf import OmegaConf
+    from curriculum.experiment import fill_introduced
+    old = OmegaConf.create({"env": {"control_timestep": 0.025}, "sim": {}, "agent": {"name": "ppo"}})
+    fill_introduced(old)
+    assert (old.env.history_obs, old.sim.stagger, old.agent.obs_norm) == (False, False, "plain")
+    # made after history_obs but before obs_norm existed: it used the stage-safe default
+    later = OmegaConf.create({"env": {"history_obs": True}, "sim": {"stagger": True}, "agent": {"name": "ppo"}})
+    fill_introduced(later)
+    assert "obs_norm" not in later.agent and later.env.history_obs is True

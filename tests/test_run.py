@@ -238,3 +238,33 @@ def test_evaluations_of_two_seeds_share_one_episode_grid(tiny_run, tmp_path):
     assert grid[0] == grid[1] == [8, 16, 24]  # eval.every=8 over 30 episodes
     finals = [int(r["final_stage_episode"]) for r in rows(other / "eval.csv")]
     assert finals == [0, 0, 5]  # the final stage starts at episode 20: 24 is its 5th
+
+
+def test_a_published_run_reruns_from_its_own_config_row_for_row(tmp_path):
+    import gzip
+    from tests.cli import TINY_SINGLE
+    src = tmp_path / "runs" / "tiny"
+    assert run(TINY_SINGLE + ["seed=2", f"hydra.run.dir={src}"]).returncode == 0
+    pub = tmp_path / "published"
+    assert subprocess.run([sys.executable, "-m", "results.publish", str(tmp_path / "runs"), str(pub)], cwd=ROOT,
+                          capture_output=True).returncode == 0
+    # today's defaults would differ; the rerun reads the run's own config, for 5 of its 8 episodes
+    again = tmp_path / "again"
+    res = run([f"rerun={pub / 'tiny'}", "curriculum.stages.train.episodes=5", f"hydra.run.dir={again}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    published = list(csv.DictReader(gzip.open(pub / "tiny" / "metrics.csv.gz", "rt")))
+    rerun = rows(again / "metrics.csv")
+    assert len(published) == 8 and len(rerun) == 5
+    assert without_wall(rerun) == without_wall(published[:5])
+    assert rows(again / "eval.csv")[0] == rows(pub / "tiny" / "eval.csv")[0]  # the evaluation at episode 4
+    assert json.loads((again / "rerun.json").read_text())["source"] == str(pub / "tiny")
+    # a config naming an option this version lacks: one line, exit 2, nothing written
+    odd = tmp_path / "odd"
+    (odd / ".hydra").mkdir(parents=True)
+    text = (src / ".hydra" / "config.yaml").read_text().replace("env:\n", "env:\n  goalkeepers: 1\n", 1)
+    (odd / ".hydra" / "config.yaml").write_text(text)
+    res = run([f"rerun={odd}", f"hydra.run.dir={tmp_path / 'none'}"])
+    assert res.returncode == 2 and "env.goalkeepers" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "none").exists()
+    res = run([f"rerun={tmp_path / 'missing'}"])
+    assert res.returncode == 2 and "no such run directory" in res.stderr
