@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -93,6 +94,37 @@ def main(cfg) -> float:
         fail(str(e))
 
 
+def _descendants(pid: int) -> list:
+    """Every live process below pid (Linux /proc): a joblib study's workers and their helpers."""
+    children = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    out, todo = [], [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            out.append(child)
+            todo.append(child)
+    return out
+
+
+def _stop_with_workers(signum, frame) -> None:
+    """SIGTERM/SIGINT to `run.py -m`: stop its launcher's workers too (joblib's loky workers
+    outlive their parent and would go on writing into the sweep directory), then die of it."""
+    for pid in _descendants(os.getpid()):
+        try:
+            os.kill(pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
+    signal.signal(signum, signal.SIG_DFL)
+    os.kill(os.getpid(), signum)
+
+
 def _arg(argv, key):
     for arg in argv[1:]:
         if arg.startswith(f"{key}=") and arg != f"{key}=null":
@@ -111,4 +143,7 @@ if __name__ == "__main__":
         except (ConfigError, RunDirError, TrainingError) as e:
             fail(str(e))
     else:
+        if "-m" in sys.argv[1:] or "--multirun" in sys.argv[1:]:
+            for sig in (signal.SIGTERM, signal.SIGINT):
+                signal.signal(sig, _stop_with_workers)
         main()

@@ -235,3 +235,37 @@ def test_a_baseline_named_by_comma_separated_pairs_needs_no_quotes(tmp_path):
                           "agent=sac", "--out", str(tmp_path / "b")], cwd=ROOT, capture_output=True, text=True)
     assert bad.returncode == 2 and "agent=sac" in bad.stderr and "agent=reinforce" in bad.stderr
     assert len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_sigterm_to_a_joblib_study_stops_its_workers_and_the_study_resumes(tmp_path):
+    import signal
+    import time
+    args = [sys.executable, "run.py", "-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "sim.nthread=1",
+            "seed=0,1", "curriculum=single", "curriculum.stages.train.episodes=400", "env.time_limit=1.0",
+            "sim.num_envs=4", "eval.every=0", "checkpoint_every=8", "progress=false",
+            f"hydra.sweep.dir={tmp_path}", "hydra.sweep.subdir=${hydra.job.override_dirname}"]
+    env = {**os.environ, "MUJOCO_GL": "disable"}
+    parent = subprocess.Popen(args, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ckpts = lambda: list(tmp_path.glob("*/checkpoints/last.pt"))
+    deadline = time.time() + 240
+    while len(ckpts()) < 2 and time.time() < deadline and parent.poll() is None:
+        time.sleep(0.5)
+    assert len(ckpts()) == 2, "both jobs checkpointed"
+    children = [int(p.parent.name) for p in Path("/proc").glob("[0-9]*/stat")
+                if p.read_text().rsplit(")", 1)[1].split()[1] == str(parent.pid)]
+    assert children, "the launcher's workers"
+    parent.send_signal(signal.SIGTERM)
+    parent.wait(timeout=30)
+    time.sleep(3)
+    alive = [pid for pid in children if Path(f"/proc/{pid}").exists()
+             and Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"]
+    assert not alive, f"workers still running: {alive}"
+    sizes = {p: p.stat().st_size for p in tmp_path.glob("*/metrics.csv")}
+    time.sleep(2)
+    assert sizes == {p: p.stat().st_size for p in tmp_path.glob("*/metrics.csv")}  # nobody writes on
+    res = subprocess.run(args, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    logs = "".join(p.read_text() for p in tmp_path.glob("*/run.log"))
+    assert logs.count("resuming from its checkpoint") == 2, logs[-2000:]
+    for metrics in tmp_path.glob("*/metrics.csv"):
+        assert [int(r["episode"]) for r in csv.DictReader(open(metrics))] == list(range(1, 401))
