@@ -1,0 +1,8 @@
+- curriculum=none
+- seed=2
+- sim.nthread=1
+- progress=False
+- +experiment=paper_env3
+- agent=ppo
+- curriculum.episodes_scale=0.1
+- eval.episodes=64
