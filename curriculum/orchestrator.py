@@ -175,7 +175,7 @@ class Orchestrator:
             next_obs, ev, final_obs = env.step(actions)
             per_term = reward(ev)
             st["env_steps"] += n
-            st["sim_seconds"] = st["sim_seconds"] + n * dt
+            st["sim_seconds"] += n * dt
             stats = self.agent.step(Transition(obs, actions, per_term.sum(1), ev.terminated,
                                                ev.timeout, final_obs))
             acc += per_term
