@@ -172,8 +172,8 @@ def test_compare_reads_the_committed_paper_results_as_they_are(tmp_path):
     studies = sorted(p for p in (ROOT / "docs" / "results").iterdir() if p.is_dir())
     assert studies, "docs/results holds the published studies"
     for study in studies:
-        # a study that compares decision rates compares different tasks on purpose
-        mixed = ["--mixed-tasks"] if study.name == "decision_rate" else []
+        # studies that compare (or search) decision rates compare different tasks on purpose
+        mixed = ["--mixed-tasks"] if study.name in ("decision_rate", "search_ppo") else []
         res = subprocess.run([sys.executable, "compare.py", str(study), "--no-plots", *mixed,
                               "--out", str(tmp_path / study.name)], cwd=ROOT, capture_output=True, text=True)
         assert res.returncode == 0, res.stderr[-2000:]

@@ -1,0 +1,11 @@
+- sim.nthread=1
+- progress=False
+- seed=2
+- env=env3
+- curriculum=single
+- +curriculum.stages.train.env.defenders=0
+- eval.every=500
+- eval.episodes=64
+- agent=ppo
+- reward=progress
+- curriculum.stages.train.episodes=5000

@@ -1,0 +1,13 @@
+- search=ppo
+- sim.nthread=1
+- progress=False
+- env.control_timestep=0.05
+- agent.ent_coef=0.0
+- agent.epochs=2
+- agent.lr=0.0001849842634691116
+- agent.gamma=0.99
+- reward.terms.ball_progress.weight=0.27425220378621007
+- reward.terms.ball_approach.weight=1.0670472535272528
+- trial.study='ppo'
+- trial.storage='/work/studies5/runs/studies/search_ppo/optuna.journal'
+- trial.number=0

@@ -1,0 +1,13 @@
+- search=ppo
+- sim.nthread=1
+- progress=False
+- env.control_timestep=0.05
+- agent.ent_coef=0.005
+- agent.epochs=8
+- agent.lr=0.0002668039403905702
+- agent.gamma=0.99
+- reward.terms.ball_progress.weight=1.0038526352523611
+- reward.terms.ball_approach.weight=0.0848366697471874
+- trial.study='ppo'
+- trial.storage='/work/studies5/runs/studies/search_ppo/optuna.journal'
+- trial.number=1

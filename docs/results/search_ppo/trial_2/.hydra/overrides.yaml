@@ -1,0 +1,13 @@
+- search=ppo
+- sim.nthread=1
+- progress=False
+- env.control_timestep=0.1
+- agent.ent_coef=0.0
+- agent.epochs=2
+- agent.lr=0.00035437870527123223
+- agent.gamma=0.99
+- reward.terms.ball_progress.weight=0.8629163597754899
+- reward.terms.ball_approach.weight=1.9005243418605746
+- trial.study='ppo'
+- trial.storage='/work/studies5/runs/studies/search_ppo/optuna.journal'
+- trial.number=2

@@ -1,0 +1,13 @@
+- search=ppo
+- sim.nthread=1
+- progress=False
+- env.control_timestep=0.05
+- agent.ent_coef=0.005
+- agent.epochs=2
+- agent.lr=0.0006411070727306185
+- agent.gamma=0.98
+- reward.terms.ball_progress.weight=0.3857056297213488
+- reward.terms.ball_approach.weight=0.36137108514385563
+- trial.study='ppo'
+- trial.storage='/work/studies5/runs/studies/search_ppo/optuna.journal'
+- trial.number=3
