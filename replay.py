@@ -34,6 +34,7 @@ class ReplayError(RuntimeError):
 
 def load_policy(run_dir: Path, checkpoint: Path, defenders):
     from agents import make_agent
+    from config_error import ConfigError
     from curriculum.experiment import saved_config, validate
     from curriculum.run_dir import CHECKPOINT, RunDirError, read_checkpoint
     from curriculum.stages import stage_env
@@ -45,7 +46,7 @@ def load_policy(run_dir: Path, checkpoint: Path, defenders):
             state = read_checkpoint(run_dir / CHECKPOINT, str(run_dir))
         else:
             state = read_checkpoint(checkpoint, f"--checkpoint {checkpoint}")
-    except RunDirError as e:
+    except (RunDirError, ConfigError) as e:
         raise ReplayError(str(e)) from None
     name, last = list(cfg.curriculum.stages.items())[-1]
     env = stage_env(cfg.env, last, name)

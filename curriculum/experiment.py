@@ -83,13 +83,28 @@ def validate(cfg: ExperimentConfig) -> ExperimentConfig:
     return cfg
 
 
-def saved_config(run_dir: Path, where: str) -> ExperimentConfig:
-    """The config a run directory was made with (.hydra/config.yaml), typed; `where` starts
-    the message when it is missing."""
+def saved_node(run_dir: Path, where: str):
+    """The config a run directory was made with (.hydra/config.yaml) as a typed OmegaConf node,
+    with the INTRODUCED options it predates; `where` starts the message when it is missing or
+    names an option this version lacks."""
     from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
 
     from curriculum.run_dir import RunDirError
     saved = Path(run_dir) / ".hydra" / "config.yaml"
     if not saved.exists():
         raise RunDirError(f"{where}: {saved} is missing, so the run's config is unknown")
-    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(ExperimentConfig), OmegaConf.load(saved)))
+    config = OmegaConf.load(saved)
+    fill_introduced(config)
+    try:
+        return OmegaConf.merge(OmegaConf.structured(ExperimentConfig), config)
+    except OmegaConfBaseException as e:
+        key = getattr(e, "full_key", None) or "?"
+        raise ConfigError(f"{where}: its config has {key}, which this version of stepwise does not "
+                          f"know; remove it from a copy of {saved} if the run did not depend on it") from None
+
+
+def saved_config(run_dir: Path, where: str) -> ExperimentConfig:
+    """saved_node as an ExperimentConfig (resume, replay)."""
+    from omegaconf import OmegaConf
+    return OmegaConf.to_object(saved_node(run_dir, where))

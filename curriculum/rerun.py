@@ -19,26 +19,16 @@ from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from config_error import ConfigError
-from curriculum.experiment import ExperimentConfig, fill_introduced
+from curriculum.experiment import ExperimentConfig, saved_node
 from curriculum.run_dir import RunDirError, write_json
 
 
 def rerun_config(source: str, overrides: List[str]) -> Tuple[ExperimentConfig, Path]:
     """The source run's config with `overrides` applied, and the directory to run it in."""
     src = Path(source)
-    saved = src / ".hydra" / "config.yaml"
     if not src.is_dir():
         raise RunDirError(f"rerun={source}: no such run directory")
-    if not saved.exists():
-        raise RunDirError(f"rerun={source}: {saved} is missing, so the run's config is unknown")
-    config = OmegaConf.load(saved)
-    fill_introduced(config)
-    try:
-        merged = OmegaConf.merge(OmegaConf.structured(ExperimentConfig), config)
-    except OmegaConfBaseException as e:
-        key = getattr(e, "full_key", None) or "?"
-        raise ConfigError(f"rerun={source}: its config has {key}, which this version of stepwise does not "
-                          f"know; remove it from a copy of {saved} if the run did not depend on it") from None
+    merged = saved_node(src, f"rerun={source}")
     out = Path(time.strftime("runs/rerun/%Y-%m-%d/%H-%M-%S"))
     for item in overrides:
         key, sep, text = item.partition("=")
