@@ -19,7 +19,7 @@ from tests.cli import ROOT
 TINY = ["env.time_limit=0.25", "sim.num_envs=4", "eval.every=0", "progress=false"]
 SHRINK = [(r"\bmax_episodes: \d+", "max_episodes: 2"), (r"\bmin_episodes: \d+", "min_episodes: 0"),
           (r"\bepisodes: \d+", "episodes: 2"), (r"\bn_trials: \d+", "n_trials: 2"),
-          (r"range\(\d+, \d+, \d+\)", "range(0, 3)")]
+          (r"range\(\d+, \d+, \d+\)", "range(0, 3)"), (r"seed: range\(\d+\)", "seed: range(2)")]
 
 
 def readme_commands():

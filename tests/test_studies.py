@@ -26,14 +26,14 @@ def finished_jobs(sweep: Path):
 
 
 @pytest.mark.parametrize("study,extra,conditions", [
-    ("paper_env1", ["seed=0", "curriculum.stages.train.episodes=3"], {("env1", "env1", "single")}),
-    ("paper_env2", ["seed=0", "curriculum.stages.train.episodes=3"],
+    ("paper_env1", ["seed=0", "agent=reinforce", "curriculum.stages.train.episodes=3"], {("env1", "env1", "single")}),
+    ("paper_env2", ["seed=0", "agent=reinforce", "curriculum.stages.train.episodes=3"],
      {("env2", "shaped", "single"), ("env2", "sparse", "single")}),
-    ("paper_env3", ["seed=0", "curriculum=three_stage", "curriculum.stages.no_defenders.episodes=2",
+    ("paper_env3", ["seed=0", "agent=ppo", "curriculum=three_stage", "curriculum.stages.no_defenders.episodes=2",
                     "curriculum.stages.one_defender.episodes=2", "curriculum.stages.two_defenders.episodes=2"],
      {("env3", "shaped", "three_stage")}),
-    ("paper_env3", ["seed=0", "curriculum=none", "curriculum.stages.two_defenders.episodes=3"],
-     {("env3", "shaped", "none")}),
+    ("paper_env3_progress", ["seed=0", "curriculum=none", "curriculum.stages.two_defenders.episodes=3"],
+     {("env3", "progress", "none")}),
 ])
 def test_each_study_composes_and_runs_end_to_end_at_a_tiny_budget(study, extra, conditions, tmp_path):
     sweep = tmp_path / study
@@ -55,14 +55,18 @@ def test_the_full_study_configs_sweep_five_seeds_per_condition():
     import importlib
     importlib.import_module("run")
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        for study, conditions in (("paper_env1", 1), ("paper_env2", 2), ("paper_env3", 2)):
+        for study, swept in (("paper_env1", {"agent"}), ("paper_env2", {"agent", "reward"}),
+                             ("paper_env3", {"agent", "curriculum"}), ("paper_env3_progress", {"curriculum"})):
             cfg = compose(config_name="config", overrides=[f"+experiment={study}"], return_hydra_config=True)
             params = cfg.hydra.sweeper.params
             assert params.seed == "range(5)"
-            assert len([k for k in params if k != "seed"]) == (conditions > 1)
+            assert set(params) - {"seed"} == swept
+            assert params.get("agent", "reinforce,ppo") == "reinforce,ppo"  # both learners where swept
             assert cfg.hydra.sweep.dir == f"runs/studies/{study}"
-    assert cfg.curriculum.name == "three_stage"
-    assert sum(s.episodes for s in cfg.curriculum.stages.values()) == 30000  # none has 30000 as well
+            if study.startswith("paper_env3"):
+                assert cfg.curriculum.name == "three_stage"
+                assert sum(s.episodes for s in cfg.curriculum.stages.values()) == 30000  # none: 30000 too
+    assert cfg.agent.name == "ppo" and cfg.reward.name == "progress"
 
 
 def rows(path):
@@ -75,7 +79,7 @@ def digests(d: Path):
             for n in ("metrics.csv", "eval.csv", "stages.json", "summary.json", "updates.csv")}
 
 
-STUDY = ["-m", "+experiment=paper_env2", "reward=sparse", "env.time_limit=1.0", "sim.num_envs=4",
+STUDY = ["-m", "+experiment=paper_env2", "agent=reinforce", "reward=sparse", "env.time_limit=1.0", "sim.num_envs=4",
          "curriculum.stages.train.episodes=12", "eval.every=4", "eval.episodes=2", "checkpoint_every=4",
          "progress=false", "sim.nthread=1"]
 
@@ -149,7 +153,7 @@ def test_a_study_whose_config_changed_refuses_the_old_job_and_keeps_its_files(tm
 
 def test_published_results_compare_exactly_like_the_run_directories(tmp_path):
     sweep, pub = tmp_path / "study", tmp_path / "published"
-    res = run(["-m", "+experiment=paper_env2", *TINY, "seed=0,1", "curriculum.stages.train.episodes=4",
+    res = run(["-m", "+experiment=paper_env2", "agent=reinforce", *TINY, "seed=0,1", "curriculum.stages.train.episodes=4",
                f"hydra.sweep.dir={sweep}"])
     assert res.returncode == 0, res.stderr[-2000:]
     from results.publish import publish
@@ -184,7 +188,7 @@ def test_compare_reads_the_committed_paper_results_as_they_are(tmp_path):
 def test_compare_at_final_stage_episodes_picks_each_runs_evaluation_by_hand(tmp_path):
     # three_stage (4 + 4 + 4 episodes) against none (12) at equal budget, episodes_scale 0.0004
     sweep = tmp_path / "env3"
-    res = run(["-m", "+experiment=paper_env3", *TINY, "seed=0,1", "curriculum.episodes_scale=0.0004",
+    res = run(["-m", "+experiment=paper_env3", "agent=reinforce", *TINY, "seed=0,1", "curriculum.episodes_scale=0.0004",
                f"hydra.sweep.dir={sweep}"])
     assert res.returncode == 0, res.stderr[-2000:]
     # the evaluations' success replaced by known numbers, so picking the wrong one shows

@@ -22,4 +22,5 @@ hydra:
         exclude_keys: [experiment, +experiment, progress, sim.nthread, sim.torch_threads, hydra.launcher.n_jobs]
   sweeper:
     params:
+      agent: reinforce,ppo           # both learners, 5 seeds each
       seed: range(5)

@@ -24,4 +24,5 @@ hydra:
   sweeper:
     params:
       reward: shaped,sparse
+      agent: reinforce,ppo           # both learners, 5 seeds each
       seed: range(5)

@@ -24,4 +24,5 @@ hydra:
   sweeper:
     params:
       curriculum: none,three_stage   # both 30000 episodes in all (conf/curriculum/)
+      agent: reinforce,ppo           # both learners, 5 seeds each
       seed: range(5)
