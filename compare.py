@@ -10,7 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from results import CompareError, plots, table
+from results import CompareError, plots, table, tasks
 from results.load import check_same_task, find_runs, label_conditions
 
 NOTES = """\
@@ -42,6 +42,8 @@ def main(argv=None) -> int:
                    help="also success at the last evaluation within the first E final-stage episodes, "
                         "and its difference with --baseline (curricula of unequal final stages compared "
                         "on the paper's axis)")
+    p.add_argument("--by-task", type=int, metavar="N",
+                   help="also training success per task (each run's last N episodes of it): tasks.md, tasks.csv")
     p.add_argument("--permutations", type=int, default=10_000,
                    help="permutation-test relabellings (10000; exact when there are fewer)")
     args = p.parse_args(argv)
@@ -52,6 +54,8 @@ def main(argv=None) -> int:
             raise CompareError("--bootstrap, --smooth and --permutations must be >= 1")
         if args.at_final_stage is not None and args.at_final_stage < 1:
             raise CompareError(f"--at-final-stage={args.at_final_stage}: must be >= 1")
+        if args.by_task is not None and args.by_task < 1:
+            raise CompareError(f"--by-task={args.by_task}: must be >= 1")
         runs = find_runs(args.dirs)
         if not args.mixed_tasks:
             check_same_task(runs)
@@ -60,6 +64,8 @@ def main(argv=None) -> int:
         base = table.add_differences(rows, args.baseline, args.bootstrap, args.permutations) if args.baseline else None
         out = Path(args.out) if args.out else Path(args.dirs[0]) / "comparison"
         text = table.write(rows, args.level, out, base, args.at_final_stage)
+        if args.by_task:
+            text += "\n" + tasks.write(tasks.by_task(runs, args.by_task, args.bootstrap), args.by_task, out)
         made = [] if args.no_plots else plots.write(runs, out, args.bootstrap, args.smooth)
     except CompareError as e:
         print(f"compare.py: error: {e}", file=sys.stderr)
@@ -70,6 +76,8 @@ def main(argv=None) -> int:
     for r in runs:
         if r.status != "finished":
             print(f"{r.status}: {r.path}" + (f" ({r.reason})" if r.reason else ""))
+    if args.by_task:
+        made = [out / "tasks.md", out / "tasks.csv", *made]
     print(f"wrote {out / 'results.md'}, {out / 'results.csv'}" + "".join(f", {m}" for m in made))
     return 0
 

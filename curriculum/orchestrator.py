@@ -23,12 +23,15 @@ from curriculum.experiment import ExperimentConfig
 from curriculum.promotion import Promotion
 from curriculum.restart import digest, full_config
 from curriculum.run_dir import CsvLog, RunDirError, read_rows, save_checkpoint, write_json
-from curriculum.stages import scaled_stages, stage_env
+from curriculum.samplers import SAMPLERS
+from curriculum.stages import scaled_stages, stage_sampler, stage_tasks
 from envs import layout, make_vec_env
+from envs.config import model_config
 from loggers import make_logger
-from rewards import Reward, RewardConfig
+from rewards import Reward, RewardConfig, TaskRewards
 
 CHECKPOINT_FORMAT = 3  # 2: agents behind agents/base.py; 3: history observations, per-column ObsNorm
+CURRICULUM_COLUMNS = ["row", "episode", "stage", "stage_name", "sampler", "rehearse"]  # + per task
 EVAL_COLUMNS = ["eval", "episode", "stage", "stage_name", "final_stage_episode", "env_steps", "sim_seconds",
                 "success_rate", "mean_return", "mean_length"]
 
@@ -82,10 +85,19 @@ class Orchestrator:
         self.report = report  # called as report(scheduled_episode, eval_success_rate) after each eval
         self.digest = digest(cfg)  # a study run again recognises this run by it (curriculum/restart.py)
         self.stages = scaled_stages(cfg.curriculum)
-        self.stage_envs = [stage_env(cfg.env, s, n) for n, s in self.stages]
-        self.stage_rewards = [Reward(stage_reward(cfg.reward, s.reward)) for _, s in self.stages]
+        # per stage: its own tasks, then (with rehearse) every earlier stage's; Events.task indexes this list
+        own = [stage_tasks(cfg.env, s, n) for n, s in self.stages]
+        self.own_tasks = [len(o) for o in own]
+        self.stage_tasks = [o + ([t for e in own[:si] for t in e] if s.rehearse > 0 else [])
+                            for si, (o, (_, s)) in enumerate(zip(own, self.stages))]
+        self.stage_envs = [model_config([t.env for t in tasks]) for tasks in self.stage_tasks]
+        self.stage_rewards = [TaskRewards([Reward(stage_reward(cfg.reward, t.reward)) for t in tasks])
+                              for tasks in self.stage_tasks]
+        self.eval_task = own[-1][-1]  # the final stage's last task: what evaluation plays
+        self.eval_reward = Reward(stage_reward(cfg.reward, self.eval_task.reward))
         self.terms = sorted({t for r in self.stage_rewards for t in r.names})
-        self.columns = (["episode", "stage", "stage_name", "stage_episode", "env_steps", "length",
+        self.task_names = list(dict.fromkeys(t.name for o in own for t in o))
+        self.columns = (["episode", "stage", "stage_name", "stage_episode", "task", "env_steps", "length",
                          "success", "return", "extrinsic", "shaping"] + [f"r_{t}" for t in self.terms]
                         + ["touched_0", "touched_1", "goal", "own_goal", "ball_out", "timeout", "sim_seconds", "wall_seconds"])
         torch.set_num_threads(cfg.sim.torch_threads)  # MuJoCo's threads need the other cores
@@ -93,7 +105,7 @@ class Orchestrator:
         self.agent = make_agent(cfg.agent, spec.dim, cfg.sim.num_envs, seed=cfg.seed, obs_spec=spec)
         self.agent.update_threads = cfg.sim.nthread
         self.state = dict(stage=0, episodes=0, env_steps=0, sim_seconds=0.0, evals=0, updates=0, wall=0.0,
-                          stage_log=[], last_eval=None, final_window=[])
+                          stage_log=[], last_eval=None, final_window=[], curriculum_rows=0)
         self.resume_point = None  # a mid-stage checkpoint, consumed by the first _run_stage
         if checkpoint is not None:  # from curriculum.run_dir.load_checkpoint
             if checkpoint.get("format") != CHECKPOINT_FORMAT:
@@ -112,10 +124,14 @@ class Orchestrator:
         self.updates = CsvLog(self.run_dir / "updates.csv", ["update", "episode", "env_steps",
                                                              *self.agent.stats_keys],
                               keep_rows=self.state["updates"])
+        self.curriculum = CsvLog(self.run_dir / "curriculum.csv", CURRICULUM_COLUMNS + [
+            f"{k}_{t}" for t in self.task_names for k in ("weight", "fast", "slow")],
+            keep_rows=self.state.get("curriculum_rows", 0))
         self.log = make_logger(cfg.logger, self.run_dir, [(n, s.window) for n, s in self.stages],
                                _flat(full_config(cfg)))
         if checkpoint is not None:  # the view again from the rows the checkpoint kept
-            self.log.rebuild(*(read_rows(self.run_dir / f) for f in ("metrics.csv", "eval.csv", "updates.csv")))
+            self.log.rebuild(*(read_rows(self.run_dir / f)
+                               for f in ("metrics.csv", "eval.csv", "updates.csv", "curriculum.csv")))
         self.planned = sum(s.episodes if s.episodes is not None else s.max_episodes for _, s in self.stages)
         self.progress = Progress(cfg.progress, self.planned, self.state["episodes"])
 
@@ -131,7 +147,7 @@ class Orchestrator:
         except TrainingError as e:
             status, reason = "failed", str(e)
         finally:
-            for log in (self.metrics, self.evals, self.updates):
+            for log in (self.metrics, self.evals, self.updates, self.curriculum):
                 log.close()
             self.progress.close()
         summary = self._summary(status)
@@ -148,15 +164,24 @@ class Orchestrator:
         name, stage = self.stages[si]
         reward = self.stage_rewards[si]
         dt = self.stage_envs[si].control_timestep
-        env = make_vec_env(self.stage_envs[si], cfg.sim, seed=cfg.seed * 1000 + si)
+        tasks, own = self.stage_tasks[si], self.own_tasks[si]
+        env = make_vec_env(self.stage_envs[si], cfg.sim, seed=cfg.seed * 1000 + si, tasks=[t.env for t in tasks])
         n = env.num_envs
         promo = Promotion(stage)
+        name_, options = stage_sampler(stage, tasks[:own], f"curriculum.stages.{name}")
+        sampler = SAMPLERS[name_]([t.name for t in tasks[:own]], [t.weight for t in tasks[:own]], **options)
+        draw_rng = np.random.default_rng([cfg.seed, si, 29])
+        env.draw_tasks = lambda ids: self._draw(ids, sampler, draw_rng, stage.rehearse, own, len(tasks))
         if self.resume_point is not None:
             ck, self.resume_point = self.resume_point, None
             env.load_state_dict(ck["env"])
             obs, acc, length = ck["obs"], ck["acc"], ck["length"]
             promo.load_state_dict(ck["promotion"])
+            if "sampler" in ck:  # checkpoints from before task samplers had one task
+                sampler.load_state_dict(ck["sampler"])
+                draw_rng.bit_generator.state = ck["draw_rng"]
         else:
+            self._curriculum_row(si, name, stage, sampler)
             obs = env.reset()
             if cfg.sim.stagger:  # each first episode starts at a random point of its time limit
                 steps = self.stage_envs[si].max_steps
@@ -166,7 +191,9 @@ class Orchestrator:
             acc = np.zeros((n, len(reward.names)))
             length = np.zeros(n, int)  # control steps of each environment's running episode
             st.setdefault("stage_start", {})[name] = st["episodes"] + 1
-            self.progress.message(f"stage {si} '{name}': env {dict(stage.env)}")
+            what = f"tasks {', '.join(t.name for t in tasks[:own])}" if stage.tasks else f"env {dict(stage.env)}"
+            self.progress.message(f"stage {si} '{name}': {what}"
+                                  + (f", rehearsing {stage.rehearse:.0%}" if stage.rehearse else ""))
         rate_t0, rate_steps = time.time(), 0
         next_checkpoint = (st["episodes"] // cfg.checkpoint_every + 1) * cfg.checkpoint_every
         promoted = None
@@ -185,11 +212,14 @@ class Orchestrator:
             eval_due = False
             for i in np.flatnonzero(ev.done):
                 st["episodes"] += 1
-                self._write_row(si, name, promo.count + 1, ev, i, acc[i], reward, int(length[i]))
+                task, success = int(ev.task[i]), bool(ev.success[i])
+                self._write_row(si, name, promo.count + 1, ev, i, acc[i], reward, int(length[i]), tasks[task].name)
                 acc[i], length[i] = 0.0, 0
-                promoted = promo.add(bool(ev.success[i]))
-                if si == len(self.stages) - 1:
-                    st["final_window"] = (st["final_window"] + [bool(ev.success[i])])[-stage.window:]
+                promoted = promo.add(success, own=task < own)
+                if task < own and sampler.observe(task, success):
+                    self._curriculum_row(si, name, stage, sampler)
+                if si == len(self.stages) - 1 and task < own:
+                    st["final_window"] = (st["final_window"] + [success])[-stage.window:]
                 if cfg.eval.every and st["episodes"] % cfg.eval.every == 0:
                     eval_due = True
                 if promoted:
@@ -209,18 +239,41 @@ class Orchestrator:
                                       f"'{promoted}' (success {promo.success_rate():.1%} over the window)")
                 self._checkpoint(None, None, None, None, None)
             elif st["episodes"] >= next_checkpoint:
-                self._checkpoint(env, obs, acc, length, promo)
+                self._checkpoint(env, obs, acc, length, promo, sampler, draw_rng)
                 next_checkpoint += cfg.checkpoint_every
             self.progress.update(name, st["episodes"], promo.success_rate(),
                                  rate_steps / max(time.time() - rate_t0, 1e-9))
         env.close()
 
-    def _write_row(self, si, name, stage_episode, ev, i, acc_i, reward, length) -> None:
+    @staticmethod
+    def _draw(ids, sampler, rng, rehearse, own, total):
+        """Each resetting environment's next task: with probability `rehearse` an earlier stage's
+        (uniformly), else one of the stage's own by the sampler's weights. A stage of one task
+        and no rehearsal draws nothing, so its runs are those of before task samplers."""
+        if own == total == 1:
+            return np.zeros(len(ids), int)
+        tasks = rng.choice(own, size=len(ids), p=sampler.probabilities())
+        if rehearse > 0:
+            back = rng.random(len(ids)) < rehearse
+            tasks = np.where(back, own + rng.integers(0, total - own, len(ids)), tasks)
+        return tasks
+
+    def _curriculum_row(self, si, name, stage, sampler) -> None:
+        """A curriculum.csv row: the stage's task weights now (at its start and at each recomputation)."""
         st = self.state
+        st["curriculum_rows"] = st.get("curriculum_rows", 0) + 1
+        row = {"row": st["curriculum_rows"], "episode": st["episodes"], "stage": si, "stage_name": name,
+               "sampler": sampler.name, "rehearse": stage.rehearse, **sampler.columns()}
+        self.curriculum.write(row)
+        self.log.curriculum(row)
+
+    def _write_row(self, si, name, stage_episode, ev, i, acc_i, reward, length, task) -> None:
+        st = self.state
+        k = int(ev.task[i])
         per_term = dict(zip(reward.names, acc_i))
-        extrinsic, shaping = reward.split(acc_i)
+        extrinsic, shaping = reward.split(acc_i, k)
         row = {"episode": st["episodes"], "stage": si, "stage_name": name, "stage_episode": stage_episode,
-               "env_steps": st["env_steps"], "length": length,
+               "task": task, "env_steps": st["env_steps"], "length": length,
                "success": int(ev.success[i]), "return": float(acc_i.sum()), "extrinsic": float(extrinsic),
                "shaping": float(shaping), "touched_0": int(ev.touched[i, 0]), "touched_1": int(ev.touched[i, 1]),
                "goal": int(ev.goal[i]), "own_goal": int(ev.own_goal[i]), "ball_out": int(ev.ball_out[i]),
@@ -251,8 +304,8 @@ class Orchestrator:
         cfg, st = self.cfg, self.state
         k = st["evals"]
         sim = dataclasses.replace(cfg.sim, num_envs=cfg.eval.episodes)
-        env = make_vec_env(self.stage_envs[-1], sim, seed=10_000_019 + cfg.seed * 1000 + k)
-        reward = self.stage_rewards[-1]
+        env = make_vec_env(self.eval_task.env, sim, seed=10_000_019 + cfg.seed * 1000 + k)
+        reward = self.eval_reward
         rng = np.random.default_rng([cfg.seed, k, 17])
         obs = env.reset()
         done = np.zeros(env.num_envs, bool)
@@ -284,10 +337,10 @@ class Orchestrator:
         if self.report is not None:  # at the scheduled point, the same steps in every trial
             self.report(scheduled, rate)
 
-    def _checkpoint(self, env, obs, acc, length, promo) -> None:
+    def _checkpoint(self, env, obs, acc, length, promo, sampler=None, draw_rng=None) -> None:
         """Everything the loop needs to go on exactly; env None at a stage boundary. Composer
         environments cannot be saved, so their runs resume only from stage boundaries."""
-        for log in (self.metrics, self.evals, self.updates):
+        for log in (self.metrics, self.evals, self.updates, self.curriculum):
             log.flush()
         self.state["wall"] = time.time() - self.t0
         save_checkpoint(self.run_dir, {
@@ -295,7 +348,8 @@ class Orchestrator:
             "config": full_config(self.cfg), "config_digest": self.digest,
             "env": env.state_dict() if hasattr(env, "state_dict") else None,
             "obs": obs, "acc": acc, "length": length, "promotion": None if promo is None else promo.state_dict(),
-            "mid_stage": env is not None})
+            "mid_stage": env is not None, **({} if sampler is None else {
+                "sampler": sampler.state_dict(), "draw_rng": draw_rng.bit_generator.state})})
 
     def _final_rate(self) -> float:
         window = self.state["final_window"]

@@ -15,6 +15,7 @@ from pathlib import Path
 from omegaconf import OmegaConf
 
 from curriculum.run_dir import CHECKPOINT, RunDirError, load_checkpoint
+from curriculum.stages import LATER_STAGE_KEYS
 
 VOLATILE = ("resume", "progress", "checkpoint_every", "trial", "sim.nthread", "sim.torch_threads")
 DONE = ("finished", "failed", "pruned")  # a summary with one of these is final: rerunning repeats it
@@ -34,6 +35,10 @@ def config_record(cfg) -> dict:
         for p in path:
             node = node.get(p, {})
         node.pop(last, None)
+    for stage in (tree.get("curriculum", {}).get("stages") or {}).values():
+        for key, default in LATER_STAGE_KEYS.items():  # a run from before these keys is the same run
+            if key in stage and stage[key] == default:
+                del stage[key]
     return tree
 
 

@@ -42,11 +42,13 @@ class CsvLog:
         self.path, self.columns = path, columns
         if keep_rows and path.exists():
             self._truncate(keep_rows)
+            with open(path, newline="") as f:  # a run resumed by a later version keeps its header
+                self.columns = next(csv.reader(f))
             self.f = open(path, "a", newline="")
         else:
             self.f = open(path, "w", newline="")
             self.f.write(",".join(columns) + "\n")
-        self.writer = csv.DictWriter(self.f, fieldnames=columns, extrasaction="ignore")
+        self.writer = csv.DictWriter(self.f, fieldnames=self.columns, extrasaction="ignore")
 
     def _truncate(self, keep_rows: int) -> None:
         """Keep the header and the first keep_rows rows (those the checkpoint accounts for)."""

@@ -7,21 +7,36 @@ from typing import Any, Dict, Optional
 
 from config_error import ConfigError
 
-from envs.config import EnvConfig, validate_env
+from curriculum.promotion import COMBINE, RULES, active
+from curriculum.samplers import sampler_options
+from envs.config import TASK_KEYS as ENV_TASK_KEYS, EnvConfig, model_config, validate_env
 
-STAGE_KEYS = ("env", "reward", "episodes", "threshold", "window", "min_episodes", "max_episodes", "combine")
+# a stage's keys besides its promotion rules' options (curriculum/promotion.py adds those)
+BASE_FIELDS = [
+    ("env", Dict[str, Any], field(default_factory=dict)),  # overrides of the env config
+    ("reward", Dict[str, float], field(default_factory=dict)),  # term name -> weight overrides
+    # name -> {env: overrides, reward: weight overrides, weight: w}: a stage of several tasks
+    ("tasks", Dict[str, Any], field(default_factory=dict)),
+    ("sampler", Any, None),  # curriculum/samplers.py; null: fixed (one task) or mixture (tasks)
+    ("rehearse", float, 0.0),  # share of resets that play the earlier stages' tasks instead
+    ("combine", str, "any"),
+]
+TASK_KEYS = ("env", "reward", "weight")
+StageConfig = dataclasses.make_dataclass(
+    "StageConfig", BASE_FIELDS + [(k, typ, default) for r in RULES.values() for k, (typ, default) in r.options.items()])
+STAGE_KEYS = tuple(f.name for f in dataclasses.fields(StageConfig))
+# keys a stage gained after runs were published; at their default they are not part of a run's
+# identity (curriculum/restart.py), so those runs still resume and skip as before
+LATER_STAGE_KEYS = {"tasks": {}, "sampler": None, "rehearse": 0.0}
 
 
 @dataclass
-class StageConfig:
-    env: Dict[str, Any] = field(default_factory=dict)  # overrides of the env config
-    reward: Dict[str, float] = field(default_factory=dict)  # term name -> weight overrides
-    episodes: Optional[int] = None
-    threshold: Optional[float] = None
-    window: int = 100
-    min_episodes: int = 0
-    max_episodes: Optional[int] = None
-    combine: str = "any"
+class Task:
+    """One task of a stage, resolved: its name, scenario, reward overrides and weight."""
+    name: str
+    env: EnvConfig
+    reward: Dict[str, float]
+    weight: float
 
 
 @dataclass
@@ -36,9 +51,9 @@ def scaled_stages(cfg: CurriculumConfig):
     """(name, stage) pairs with episodes, min_episodes and max_episodes times episodes_scale
     (rounded, at least 1), so conditions of equal budget stay equal."""
     def scale(n):
-        return n if n is None else max(1, int(round(n * cfg.episodes_scale)))
-    return [(name, dataclasses.replace(s, episodes=scale(s.episodes), max_episodes=scale(s.max_episodes),
-                                       min_episodes=scale(s.min_episodes) if s.min_episodes else 0))
+        return n if not n else max(1, int(round(n * cfg.episodes_scale)))
+    counts = [k for r in RULES.values() for k in r.counts]
+    return [(name, dataclasses.replace(s, **{k: scale(getattr(s, k)) for k in counts}))
             for name, s in cfg.stages.items()]
 
 
@@ -73,23 +88,72 @@ def check_stage_keys(stages) -> None:
                               f"allowed: {', '.join(STAGE_KEYS)}")
 
 
+def stage_tasks(base: EnvConfig, stage, name: str) -> list:
+    """The stage's own tasks, in declared order (the last is what evaluation plays when this
+    is the final stage); a stage without `tasks` is one task named after the stage."""
+    where = f"curriculum.stages.{name}"
+    if not stage.tasks:
+        return [Task(name, stage_env(base, stage, name), dict(stage.reward), 1.0)]
+    common = apply_overrides(base, dict(stage.env), f"{where}.env")
+    out = []
+    for tname, spec in stage.tasks.items():
+        spec = dict(spec or {})
+        unknown = sorted(set(spec) - set(TASK_KEYS))
+        if unknown:
+            raise ConfigError(f"{where}.tasks.{tname}.{unknown[0]}: unknown task key; allowed: {', '.join(TASK_KEYS)}")
+        weight = spec.get("weight", 1.0)
+        if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight >= 0:
+            raise ConfigError(f"{where}.tasks.{tname}.weight={weight!r}: must be a number >= 0")
+        env = apply_overrides(common, dict(spec.get("env") or {}), f"{where}.tasks.{tname}.env")
+        try:
+            env = validate_env(env)
+        except ConfigError as e:
+            raise ConfigError(f"{where}.tasks.{tname}: {e}") from None
+        out.append(Task(tname, env, {**dict(stage.reward), **dict(spec.get("reward") or {})}, float(weight)))
+    if not sum(t.weight for t in out) > 0:
+        raise ConfigError(f"{where}.tasks: the weights sum to {sum(t.weight for t in out)}; they must sum to a positive number")
+    return out
+
+
+def same_model(tasks: list, where: str) -> None:
+    """The tasks an environment of one stage may play share one compiled model."""
+    try:
+        model_config([t.env for t in tasks])
+    except ValueError as e:
+        raise ConfigError(f"{where}: tasks of one stage (rehearsed ones included) may differ only in "
+                          f"{', '.join(k for k in ENV_TASK_KEYS if k != 'name')}; env.{e} differs") from None
+
+
+def stage_sampler(stage, tasks: list, where: str):
+    """(name, options) of the stage's sampler; null means fixed for one task, else mixture."""
+    spec = stage.sampler if stage.sampler is not None else ("mixture" if stage.tasks else "fixed")
+    return sampler_options(spec, where)
+
+
 def validate_curriculum(cfg: CurriculumConfig, base_env: EnvConfig) -> None:
     if not cfg.stages:
         raise ConfigError("curriculum.stages is empty: a curriculum needs at least one stage")
     if not cfg.episodes_scale > 0:
         raise ConfigError(f"curriculum.episodes_scale={cfg.episodes_scale}: must be > 0")
+    earlier = []
     for name, s in cfg.stages.items():
         where = f"curriculum.stages.{name}"
-        if s.episodes is None and s.max_episodes is None:
-            raise ConfigError(f"{where}: set episodes or max_episodes, so the stage is sure to end")
-        for key in ("episodes", "max_episodes", "window"):
-            v = getattr(s, key)
-            if v is not None and v < 1:
-                raise ConfigError(f"{where}.{key}={v}: must be >= 1")
-        if s.threshold is not None and not 0.0 <= s.threshold <= 1.0:
-            raise ConfigError(f"{where}.threshold={s.threshold}: must be in [0, 1]")
-        if s.max_episodes is not None and s.min_episodes > s.max_episodes:
-            raise ConfigError(f"{where}.min_episodes={s.min_episodes} is above max_episodes={s.max_episodes}")
-        if s.combine not in ("any", "all"):
-            raise ConfigError(f"{where}.combine={s.combine!r}: allowed any, all")
-        stage_env(base_env, s, name)
+        rules = active(s)
+        if not any(r.ends for r in rules):
+            ending = [r.name for r in RULES.values() if r.ends]
+            raise ConfigError(f"{where}: set {' or '.join(ending)}, so the stage is sure to end")
+        for r in rules:
+            r.check(s, where)
+        if s.combine not in COMBINE:
+            raise ConfigError(f"{where}.combine={s.combine!r}: allowed {', '.join(COMBINE)}")
+        tasks = stage_tasks(base_env, s, name)
+        sampler = stage_sampler(s, tasks, where)[0]
+        if sampler == "fixed" and len(tasks) > 1:
+            raise ConfigError(f"{where}.sampler=fixed plays one task; the stage has {len(tasks)} (use mixture)")
+        if isinstance(s.rehearse, bool) or not isinstance(s.rehearse, (int, float)) or not 0.0 <= s.rehearse < 1.0:
+            raise ConfigError(f"{where}.rehearse={s.rehearse!r}: must be in [0, 1) (the share of resets "
+                              "that play an earlier stage's task)")
+        if s.rehearse > 0 and not earlier:
+            raise ConfigError(f"{where}.rehearse={s.rehearse}: the first stage has no earlier tasks to rehearse")
+        same_model(tasks + (earlier if s.rehearse > 0 else []), where)
+        earlier += tasks

@@ -16,7 +16,7 @@ from envs import layout
 from envs.composer_backend import ComposerScenario
 from envs.config import EnvConfig
 from envs.events import combine, distances
-from envs.scene import THROW_IN_Z
+from envs.scene import THROW_IN_Z, off_pitch
 from envs.start import sample_start, steer_angle
 
 _VEL = mujoco.mjtStage.mjSTAGE_VEL.value
@@ -77,6 +77,8 @@ class _Layout:
             self.kick_q.append(int(ph.bind(kick).qposadr))
             self.kick_v.append(int(ph.bind(kick).dofadr))
         self.present = [self.sl[f"opponent_{k}_present"].start for k in range(cfg.defenders)]
+        # per defender slot: its columns, zeroed in an episode where the defender is absent
+        self.slot = [np.r_[tuple(self.sl[n] for n, _ in layout.defender_slot(k))] for k in range(cfg.defenders)]
 
 
 class BatchVecEnv:
@@ -84,9 +86,13 @@ class BatchVecEnv:
 
     num_attackers = 2
 
-    def __init__(self, cfg: EnvConfig, num_envs: int, seed: int, nthread: int = 2):
+    def __init__(self, cfg: EnvConfig, num_envs: int, seed: int, nthread: int = 2, tasks=None):
         self.cfg = cfg
         self.num_envs = num_envs
+        self.tasks = tasks or [cfg]  # cfg is compiled: the most defenders of any task
+        self.task = np.zeros(num_envs, int)
+        self.defenders = np.full(num_envs, cfg.defenders)  # present this episode, per environment
+        self.draw_tasks = lambda ids: np.zeros(len(ids), int)  # the caller's sampler replaces it
         self.obs_dim = layout.obs_dim(cfg.max_defenders, cfg.history_obs)
         template = ComposerScenario(cfg, 0)  # builds and compiles the MJCF; ids come from it
         ph, task = template.physics, template.task
@@ -116,6 +122,12 @@ class BatchVecEnv:
                                      steer=int(ph.bind(w.mjcf_model.find("joint", "steer")).qposadr),
                                      joints=ph.bind(w.mjcf_model.find_all("joint")).qposadr))
         self.body_pos = self.batch.expand("body_pos") if cfg.pin_defenders and task.defenders else None
+        # a task with fewer defenders takes the others out of play (envs.scene.ScenarioTask.place)
+        self.ghosts = None
+        if min(t.defenders for t in self.tasks) < cfg.defenders:
+            self.ghosts = [ph.bind(w.mjcf_model.find_all("geom")).element_id for w in task.defenders]
+            self.contype, self.conaffinity = self.batch.expand("geom_contype"), self.batch.expand("geom_conaffinity")
+            self.contacts = (self.model.geom_contype.copy(), self.model.geom_conaffinity.copy())
         seeds = np.random.SeedSequence(seed).generate_state(num_envs)
         self.rngs = [np.random.default_rng(int(s)) for s in seeds]
         self.prev_action = np.zeros((num_envs, 2, 3))
@@ -128,9 +140,11 @@ class BatchVecEnv:
     def _reset_ids(self, ids: np.ndarray) -> None:
         ids = np.asarray(ids, np.int32)
         self.batch.reset(ids, stage=_NONE)  # mj_resetData, as composer's reset_context
-        for i in ids:
-            start = sample_start(self.rngs[i], self.cfg)
-            poses = list(start.attackers) + list(start.defenders)
+        for i, k in zip(ids, self.draw_tasks(ids)):
+            task = self._set_task(i, k)
+            start = sample_start(self.rngs[i], task)
+            absent = [off_pitch(self.cfg, d) for d in range(task.defenders, self.cfg.defenders)]
+            poses = list(start.attackers) + list(start.defenders) + absent
             for w, (x, y, heading) in zip(self.walkers, poses):
                 if w["root"] is None:
                     self.body_pos[i, w["frame"]] = [x, y, 0.0]
@@ -146,6 +160,17 @@ class BatchVecEnv:
         self.touched[ids] = False
         # the field detector is updated at episode start: a ball placed outside is thrown in
         self.off_court[ids] = ~_inside(self.geom_xpos[ids, self.ball_geom, :2], *self.field)
+
+    def _set_task(self, i: int, k: int) -> EnvConfig:
+        """Environment i plays task k: its defenders beyond the task's collide with nothing."""
+        task = self.tasks[k]
+        self.task[i], self.defenders[i] = k, task.defenders
+        if self.ghosts is not None:
+            for d, geoms in enumerate(self.ghosts):
+                out = d >= task.defenders
+                self.contype[i, geoms] = 0 if out else self.contacts[0][geoms]
+                self.conaffinity[i, geoms] = 0 if out else self.contacts[1][geoms]
+        return task
 
     def reset(self) -> np.ndarray:
         self._reset_ids(np.arange(self.num_envs))
@@ -183,7 +208,7 @@ class BatchVecEnv:
         self.off_court = ~_inside(ball[:, :2], *self.field)  # the field detector: last substep only
         self.steps += 1
         events = combine(self.cfg, touch, self.touched, goal, own_goal, self.off_court.copy(), self.steps,
-                         distances(*before, *self._positions(), self.goal_mid))
+                         distances(*before, *self._positions(), self.goal_mid), task=self.task)
         self.touched = events.touched.copy()
         final_obs = self._observe()
         obs = final_obs
@@ -220,6 +245,8 @@ class BatchVecEnv:
             o[:, L.sl["prev_action"]] = self.prev_action[:, i]
             o[:, L.sl["world_zaxis"]] = xmat[:, 2]
             o[:, L.present] = 1.0
+            for k, cols in enumerate(L.slot):  # absent this episode: zeros, presence 0
+                o[np.ix_(self.defenders <= k, cols)] = 0.0
             for name, feature in L.landmarks:
                 d = len(feature)  # legacy_base.add_egocentric_vector: (feature - origin) @ xmat
                 delta = feature[None] - root_pos[:, :d]
@@ -230,7 +257,7 @@ class BatchVecEnv:
 
     # --- checkpointing ---------------------------------------------------------
     def state_dict(self) -> dict:
-        return {"state": self.batch.state.copy(), "prev_action": self.prev_action.copy(),
+        return {"state": self.batch.state.copy(), "prev_action": self.prev_action.copy(), "task": self.task.copy(),
                 "steps": self.steps.copy(), "touched": self.touched.copy(),
                 "off_court": self.off_court.copy(), "rngs": [r.bit_generator.state for r in self.rngs],
                 "body_pos": None if self.body_pos is None else self.body_pos.copy()}
@@ -240,6 +267,8 @@ class BatchVecEnv:
         if self.body_pos is not None:
             self.body_pos[:] = s["body_pos"]
         self.prev_action[:], self.steps[:] = s["prev_action"], s["steps"]
+        for i, k in enumerate(s.get("task", self.task)):  # checkpoints before task mixtures: task 0
+            self._set_task(i, k)
         self.touched[:], self.off_court[:] = s["touched"], s["off_court"]
         for r, st in zip(self.rngs, s["rngs"]):
             r.bit_generator.state = st

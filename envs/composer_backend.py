@@ -13,13 +13,15 @@ from envs.events import Events, combine, distances
 from envs.scene import ScenarioTask
 
 
-def _observation(obs_dict: dict, cfg: EnvConfig) -> np.ndarray:
+def _observation(obs_dict: dict, cfg: EnvConfig, defenders: int) -> np.ndarray:
+    """One attacker's vector; defenders at index `defenders` and beyond are absent this episode."""
     parts = []
     for name, size in layout.pieces(cfg.max_defenders, cfg.history_obs):
+        part = name.split("_")[1]
+        k = int(part) if name.startswith("opponent_") and part.isdigit() else -1  # a defender's slot
         if name.endswith("_present"):
-            k = int(name.split("_")[1])
-            parts.append(np.array([1.0 if k < cfg.defenders else 0.0]))
-        elif name in obs_dict:
+            parts.append(np.array([1.0 if k < defenders else 0.0]))
+        elif name in obs_dict and k < defenders:
             parts.append(np.asarray(obs_dict[name], np.float64).reshape(-1))
         else:  # an absent defender's slot, or a history piece (filled by the scenario)
             parts.append(np.zeros(size))
@@ -27,10 +29,12 @@ def _observation(obs_dict: dict, cfg: EnvConfig) -> np.ndarray:
 
 
 class ComposerScenario:
-    """One scenario on composer, with the episode bookkeeping of envs.events."""
+    """One scenario on composer, with the episode bookkeeping of envs.events. `tasks`: the
+    scenarios its episodes may play (cfg is compiled; set `task` before a reset)."""
 
-    def __init__(self, cfg: EnvConfig, seed: int):
+    def __init__(self, cfg: EnvConfig, seed: int, tasks=None):
         self.cfg = cfg
+        self.tasks, self.task_index = tasks or [cfg], 0
         self.task = ScenarioTask(cfg, np.random.default_rng(seed))
         self.env = composer.Environment(self.task, time_limit=float("inf"), random_state=seed,
                                         strip_singleton_obs_buffer_dim=True,
@@ -43,7 +47,9 @@ class ComposerScenario:
     def physics(self):
         return self.env.physics
 
-    def reset(self) -> np.ndarray:
+    def reset(self, task: int = 0) -> np.ndarray:
+        self.task_index = task
+        self.task.episode_cfg = self.tasks[task]
         self._ts = self.env.reset()
         self.steps = 0
         self.touched = np.zeros(2, bool)
@@ -51,7 +57,8 @@ class ComposerScenario:
 
     def observe(self) -> np.ndarray:
         """(2, D): the last TimeStep's observables, with the history pieces of now."""
-        obs = np.stack([_observation(self._ts.observation[i], self.cfg) for i in range(2)])
+        defenders = self.tasks[self.task_index].defenders
+        obs = np.stack([_observation(self._ts.observation[i], self.cfg, defenders) for i in range(2)])
         if self.cfg.history_obs:
             layout.fill_history(obs[None], self.touched[None], np.array([self.steps]), self.cfg.max_steps)
         return obs
@@ -67,7 +74,8 @@ class ComposerScenario:
                          np.array([scorer == team_lib.Team.HOME]), np.array([scorer == team_lib.Team.AWAY]),
                          np.array([bool(self.task.arena.detected_off_court())]), np.array([self.steps]),
                          distances(*(p[None] for p in self.task.positions_before),
-                                   *(p[None] for p in self.task.positions(self.physics)), self.goal_mid))
+                                   *(p[None] for p in self.task.positions(self.physics)), self.goal_mid),
+                         task=[self.task_index])
         self.touched = events.touched[0].copy()
         return self.observe(), events
 
@@ -78,15 +86,17 @@ class ComposerVecEnv:
 
     num_attackers = 2
 
-    def __init__(self, cfg: EnvConfig, num_envs: int, seed: int):
+    def __init__(self, cfg: EnvConfig, num_envs: int, seed: int, tasks=None):
         self.cfg = cfg
         self.num_envs = num_envs
         seeds = np.random.SeedSequence(seed).generate_state(num_envs)
-        self.envs = [ComposerScenario(cfg, int(s)) for s in seeds]
+        self.envs = [ComposerScenario(cfg, int(s), tasks) for s in seeds]
         self.obs_dim = layout.obs_dim(cfg.max_defenders, cfg.history_obs)
+        self.draw_tasks = lambda ids: np.zeros(len(ids), int)  # the caller's sampler replaces it
 
     def reset(self) -> np.ndarray:
-        return np.stack([e.reset() for e in self.envs])
+        tasks = self.draw_tasks(np.arange(self.num_envs))
+        return np.stack([e.reset(int(t)) for e, t in zip(self.envs, tasks)])
 
     def stagger(self, steps: np.ndarray) -> np.ndarray:
         """As BatchVecEnv.stagger."""
@@ -100,9 +110,9 @@ class ComposerVecEnv:
         events = Events(**{f.name: np.concatenate([getattr(ev, f.name) for ev in evs]) for f in fields(Events)})
         final_obs = np.stack(obs)
         obs = final_obs.copy()
-        for i, env in enumerate(self.envs):
-            if events.done[i]:
-                obs[i] = env.reset()
+        done = np.flatnonzero(events.done)
+        for i, task in zip(done, self.draw_tasks(done)):
+            obs[i] = self.envs[i].reset(int(task))
         return obs, events, final_obs
 
     def close(self) -> None:

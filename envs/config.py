@@ -1,7 +1,7 @@
 """Scenario configuration: what conf/env/*.yaml holds, validated at start-up."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from typing import List, Optional
 
 from config_error import ConfigError
@@ -92,6 +92,22 @@ def validate_env(cfg: EnvConfig) -> EnvConfig:
         for axis in ("x", "y", "heading"):
             _check_range(f"start.{who}.{axis}", getattr(region, axis))
     return cfg
+
+
+# What the tasks of one stage may set differently: one compiled model serves them all (it has
+# the most defenders any of them has; envs/scene.py takes an absent one off the pitch).
+TASK_KEYS = ("name", "defenders", "start")
+
+
+def model_config(tasks: List[EnvConfig]) -> EnvConfig:
+    """The scenario compiled for a stage's tasks: the first task with the most defenders any
+    task has. The tasks must agree on every key but TASK_KEYS; a ValueError names the first."""
+    first = tasks[0]
+    for t in tasks[1:]:
+        for f in fields(EnvConfig):
+            if f.name not in TASK_KEYS and getattr(t, f.name) != getattr(first, f.name):
+                raise ValueError(f.name)
+    return replace(first, defenders=max(t.defenders for t in tasks))
 
 
 BACKENDS = ("batch", "composer")

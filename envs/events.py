@@ -40,12 +40,14 @@ class Events:
     ball_goal_distance_before: np.ndarray
     ball_distance: np.ndarray  # (N, attackers)
     ball_distance_before: np.ndarray  # (N, attackers)
+    task: np.ndarray  # index of the task the step's episode plays (a stage's task list; 0 for one task)
 
     def row(self, i: int) -> dict:
         return {f.name: getattr(self, f.name)[i].copy() for f in fields(self)}
 
 
-def combine(cfg: EnvConfig, touch, touched_before, goal, own_goal, ball_out, steps, distances=None) -> Events:
+def combine(cfg: EnvConfig, touch, touched_before, goal, own_goal, ball_out, steps, distances=None,
+            task=None) -> Events:
     """Apply the success, ball-out and time-limit rules. `steps` counts control steps
     taken in the episode including this one; `distances` maps DISTANCES to arrays (both
     backends measure them; None gives zeros, for scripted tests of the discrete rules)."""
@@ -67,6 +69,7 @@ def combine(cfg: EnvConfig, touch, touched_before, goal, own_goal, ball_out, ste
     return Events(touch=touch, first_touch_by=touch & ~touched_before, touched=touched,
                   goal=goal, own_goal=own_goal, ball_out=ball_out, timeout=timeout,
                   terminated=ended, success=success, done=ended | timeout, steps=np.asarray(steps).copy(),
+                  task=np.zeros(len(touch), int) if task is None else np.asarray(task, int).copy(),
                   **{k: np.asarray(distances[k], float) for k in DISTANCES})
 
 

@@ -17,6 +17,12 @@ _AWAY_RGBA = (0.9, 0.2, 0.1, 1.0)
 THROW_IN_Z = 0.5  # dm_control soccer's throw-in height
 
 
+def off_pitch(cfg: EnvConfig, k: int):
+    """Where absent defender k stands (x, y, heading): beyond the side wall. It collides with
+    nothing there (its geoms' contype and conaffinity are 0), so it cannot touch the play."""
+    return (2.0 * k, -(cfg.pitch_size[1] + 5.0), 0.0)
+
+
 class Walker(soccer.BoxHead):
     """BoxHead that remembers its attachment frame; a pinned one gets no root joints,
     so it is welded to the pitch where its frame is put."""
@@ -34,7 +40,7 @@ class Walker(soccer.BoxHead):
 
 class _StartInitializer(soccer.Initializer):
     def __call__(self, task, physics, random_state):
-        task.place(physics, sample_start(task.rng, task.cfg))
+        task.place(physics, sample_start(task.rng, task.episode_cfg))
 
 
 class ScenarioTask(soccer.Task):
@@ -65,11 +71,20 @@ class ScenarioTask(soccer.Task):
                                              num=1, data="found")
             for w in self.attackers]
         self.touch = np.zeros(2, bool)
+        self.episode_cfg = cfg  # the task this episode plays (a stage of several tasks sets it)
+        self.contacts = {}  # defender index -> its geoms' (contype, conaffinity) as compiled
 
     # --- placement -----------------------------------------------------------
     def place(self, physics, start: StartState) -> None:
+        present = len(start.defenders)
+        absent = [off_pitch(self.cfg, k) for k in range(present, len(self.defenders))]
+        for k, walker in enumerate(self.defenders):
+            geoms = physics.bind(walker.mjcf_model.find_all("geom"))
+            if k not in self.contacts:  # as compiled, to give back when the defender returns
+                self.contacts[k] = (geoms.contype.copy(), geoms.conaffinity.copy())
+            geoms.contype, geoms.conaffinity = (0, 0) if k >= present else self.contacts[k]
         for walker, (x, y, heading) in zip(self.attackers + self.defenders,
-                                           list(start.attackers) + list(start.defenders)):
+                                           list(start.attackers) + list(start.defenders) + absent):
             if walker.pinned:
                 physics.bind(walker.frame).pos = [x, y, 0.0]
             else:

@@ -6,9 +6,10 @@ the same rows as they are written:
     log.episode(row)        # one metrics.csv row
     log.evaluation(row)     # one eval.csv row
     log.update(row)         # one updates.csv row
+    log.curriculum(row)     # one curriculum.csv row (a stage's task weights)
     log.close(summary)      # the run ended (finished, failed or pruned)
 
-After a resume the orchestrator calls `rebuild(metrics, evals, updates)` with the rows the
+After a resume the orchestrator calls `rebuild(metrics, evals, updates, curriculum)` with the rows the
 checkpoint kept, so a view holds every row exactly once (no step written twice).
 """
 from __future__ import annotations
@@ -38,7 +39,10 @@ class Logger:
 
     def update(self, row: Dict) -> None: ...
 
-    def rebuild(self, metrics: List[Dict], evals: List[Dict], updates: List[Dict]) -> None: ...
+    def curriculum(self, row: Dict) -> None: ...
+
+    def rebuild(self, metrics: List[Dict], evals: List[Dict], updates: List[Dict],
+                curriculum: List[Dict] = ()) -> None: ...
 
     def close(self, summary: Dict) -> None: ...
 

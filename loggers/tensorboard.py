@@ -7,6 +7,7 @@ Tags (x axis in brackets):
   perf/env_steps_per_s (every `steps_per_s_every` episodes)  [episode]
   eval/success_rate, eval/mean_return  [episode];  eval/success_rate_final_stage  [final-stage episode]
   agent/<stat> for every column of updates.csv  [update number]
+  curriculum/weight_<task> (and fast_/slow_ of learning_progress) per curriculum.csv row  [episode]
   hparams: the run's config with the final objective (at the end)
 """
 from __future__ import annotations
@@ -72,7 +73,12 @@ class TensorBoardLogger(Logger):
             if key not in ("update", "episode", "env_steps"):
                 self.writer.add_scalar(f"agent/{key}", float(value), step)
 
-    def rebuild(self, metrics, evals, updates) -> None:
+    def curriculum(self, row: Dict) -> None:
+        for key, value in row.items():
+            if key.startswith(("weight_", "fast_", "slow_")) and value not in ("", None):
+                self.writer.add_scalar(f"curriculum/{key}", float(value), int(row["episode"]))
+
+    def rebuild(self, metrics, evals, updates, curriculum=()) -> None:
         """Write the view again from the rows the checkpoint kept: nothing from the run's
         lost tail remains, nothing is written twice."""
         self.writer.close()
@@ -84,6 +90,8 @@ class TensorBoardLogger(Logger):
             self.evaluation(row)
         for row in updates:
             self.update(row)
+        for row in curriculum:
+            self.curriculum(row)
         self.writer.flush()
 
     def close(self, summary: Dict) -> None:

@@ -132,6 +132,9 @@ def final_task(run: Run) -> dict:
     stages = list((run.config.get("curriculum", {}).get("stages") or {}).values())
     if stages:
         env.update(stages[-1].get("env") or {})
+        tasks = list((stages[-1].get("tasks") or {}).values())
+        if tasks:  # evaluation plays the final stage's last task
+            env.update((tasks[-1] or {}).get("env") or {})
     env.pop("name", None)
     env.pop("history_obs", None)  # what the learner sees, not what the task is
     ev = run.config.get("eval", {})

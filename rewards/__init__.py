@@ -77,3 +77,26 @@ def _options(name: str, tcfg) -> dict:
             value = str(value)
         out[key] = value
     return out
+
+
+class TaskRewards:
+    """The rewards of a stage's tasks (one Reward each) over the union of their terms: an
+    environment is paid by the reward of the task its episode plays (Events.task)."""
+
+    def __init__(self, rewards: list):
+        self.rewards = rewards
+        self.names = list(dict.fromkeys(n for r in rewards for n in r.names))
+        self.cols = [np.array([self.names.index(n) for n in r.names]) for r in rewards]
+
+    def __call__(self, events: Events) -> np.ndarray:
+        if len(self.rewards) == 1:
+            return self.rewards[0](events)
+        out = np.zeros((len(events.task), len(self.names)))
+        for k in np.unique(events.task):
+            rows = events.task == k
+            out[np.ix_(rows, self.cols[k])] = self.rewards[k](events)[rows]
+        return out
+
+    def split(self, per_term: np.ndarray, task: int = 0):
+        """(extrinsic, shaping) of one episode's per-term sums, by its task's terms."""
+        return self.rewards[task].split(per_term[self.cols[task]])

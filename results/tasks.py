@@ -1,0 +1,53 @@
+"""Training success split by task (metrics.csv's `task` column): what a mixture, rehearsal or
+learning-progress curriculum did on each of its tasks, not only on the evaluated one."""
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import List
+
+import numpy as np
+
+from results.load import Run
+from results.stats import bootstrap_ci
+
+COLUMNS = ["condition", "task", "seeds", "episodes_mean", "success_mean", "success_ci_low", "success_ci_high"]
+
+
+def by_task(runs: List[Run], last: int, n_boot: int) -> List[dict]:
+    """Per condition and task: each run's success over its last `last` episodes of that task
+    (runs before the task column count as their stage's name), mean and 95% CI over seeds."""
+    per = {}
+    for r in runs:
+        rows = r.metrics()
+        tasks = {}
+        for row in rows:
+            tasks.setdefault(str(row.get("task") or row["stage_name"]), []).append(row["success"])
+        for task, successes in tasks.items():
+            tail = successes[-last:]
+            per.setdefault((r.condition, task), []).append((len(successes), float(np.mean(tail))))
+    out = []
+    for (condition, task), vals in sorted(per.items()):
+        rates = np.array([v for _, v in vals])
+        lo, hi = bootstrap_ci(rates, n_boot=n_boot)
+        out.append({"condition": condition, "task": task, "seeds": len(vals),
+                    "episodes_mean": float(np.mean([n for n, _ in vals])), "success_mean": float(rates.mean()),
+                    "success_ci_low": lo, "success_ci_high": hi})
+    return out
+
+
+def write(rows: List[dict], last: int, out: Path) -> str:
+    """tasks.csv and tasks.md in out; return the Markdown."""
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "tasks.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+    lines = [f"Training success by task (each run's last {last} episodes of the task; 95% CI over seeds)", "",
+             "| condition | task | seeds | episodes | success [95% CI] |", "| --- | --- | --- | --- | --- |"]
+    for r in rows:
+        lines.append(f"| {r['condition']} | {r['task']} | {r['seeds']} | {r['episodes_mean']:.0f} | "
+                     f"{r['success_mean']:.3f} [{r['success_ci_low']:.3f}, {r['success_ci_high']:.3f}] |")
+    text = "\n".join(lines) + "\n"
+    (out / "tasks.md").write_text(text)
+    return text
