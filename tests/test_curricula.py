@@ -1,0 +1,247 @@
+"""Curricula beyond a fixed sequence: task mixtures, rehearsal, learning progress, and the
+registered promotion rules and samplers (curriculum/promotion.py, curriculum/samplers.py)."""
+import csv
+import dataclasses
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from tests.cli import ROOT, run
+
+
+def rows(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def without_wall(table):
+    return [{k: v for k, v in r.items() if k != "wall_seconds"} for r in table]
+
+
+def test_a_mixture_stage_draws_tasks_in_the_declared_proportions_and_every_row_names_its_task(tmp_path):
+    # one-step episodes (time limit = one decision), so a few hundred steps give 2400 resets
+    out = tmp_path / "mix"
+    res = run(["curriculum=mixture", "curriculum.stages.mixture.episodes=2400", "env.time_limit=0.1",
+               "sim.num_envs=24", "eval.every=0", "progress=false", "agent=ppo",
+               "curriculum.stages.mixture.tasks.no_defenders.weight=1",
+               "curriculum.stages.mixture.tasks.one_defender.weight=2",
+               "curriculum.stages.mixture.tasks.two_defenders.weight=3", f"hydra.run.dir={out}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    table = rows(out / "metrics.csv")
+    assert len(table) == 2400
+    names = ["no_defenders", "one_defender", "two_defenders"]
+    assert {r["task"] for r in table} == set(names)
+    counts = np.array([sum(r["task"] == n for r in table) for n in names])
+    expected = len(table) * np.array([1, 2, 3]) / 6
+    chi2 = ((counts - expected) ** 2 / expected).sum()
+    assert chi2 < 13.8, (counts, expected)  # chi-square, 2 degrees of freedom: p = 0.001
+    weights = rows(out / "curriculum.csv")[0]
+    assert [round(float(weights[f"weight_{n}"]), 6) for n in names] == [round(1 / 6, 6), round(2 / 6, 6), 0.5]
+
+
+def test_learning_progress_weights_follow_the_moving_averages_by_hand_and_keep_the_floor():
+    from curriculum.samplers import LearningProgress
+    lp = LearningProgress(["a", "b"], [1, 1], every=4, fast_rate=0.5, slow_rate=0.25, epsilon=0.2)
+    assert lp.probabilities().tolist() == [0.5, 0.5]
+    # first window: a 2/2, b 0/2 -> both averages start there, no progress yet: uniform
+    stream = [(0, 1), (1, 0), (0, 1), (1, 0)]
+    assert [lp.observe(t, s) for t, s in stream] == [False, False, False, True]
+    assert lp.fast.tolist() == [1.0, 0.0] and lp.slow.tolist() == [1.0, 0.0]
+    assert lp.probabilities().tolist() == [0.5, 0.5]
+    # second window: a 1/2 -> fast 0.75, slow 0.875 (progress 0.125); b 2/2 -> fast 0.5, slow 0.25 (0.25)
+    for t, s in [(0, 1), (0, 0), (1, 1), (1, 1)]:
+        lp.observe(t, s)
+    assert np.allclose(lp.fast, [0.75, 0.5]) and np.allclose(lp.slow, [0.875, 0.25])
+    share = np.array([0.125, 0.25]) / 0.375
+    assert np.allclose(lp.probabilities(), 0.2 / 2 + 0.8 * share)
+    # third window: only b played (a keeps its averages); b 2/2 again
+    for s in (1, 1, 1, 1):
+        lp.observe(1, s)
+    fast_b, slow_b = 0.5 + 0.5 * 0.5, 0.25 + 0.25 * 0.75
+    assert np.allclose(lp.fast, [0.75, fast_b]) and np.allclose(lp.slow, [0.875, slow_b])
+    progress = np.array([0.125, abs(fast_b - slow_b)])
+    assert np.allclose(lp.probabilities(), 0.1 + 0.8 * progress / progress.sum())
+    # a task without progress keeps the epsilon floor
+    only = LearningProgress(["a", "b"], [1, 1], every=2, fast_rate=1.0, slow_rate=0.1, epsilon=0.3)
+    for t, s in [(0, 0), (1, 0), (0, 1), (1, 0), (0, 1), (1, 0)]:
+        only.observe(t, s)
+    assert only.probabilities()[1] == pytest.approx(0.15) and only.probabilities().sum() == pytest.approx(1.0)
+    state = only.state_dict()
+    again = LearningProgress(["a", "b"], [1, 1], every=2, fast_rate=1.0, slow_rate=0.1, epsilon=0.3)
+    again.load_state_dict(state)
+    assert again.probabilities().tolist() == only.probabilities().tolist()
+
+
+# Env 1 with the ball placed around the goal line, so a 1 s episode succeeds often but not
+# always and the weights have success to follow
+LP = ["curriculum=learning_progress", "curriculum.stages.learning_progress.episodes=120",
+      "curriculum.stages.learning_progress.sampler.every=6", "env=env1", "reward=env1",
+      "env.start.ball.x=[8.0,11.0]", "env.start.ball.y=[-1.0,1.0]", "env.time_limit=1.0", "sim.num_envs=4",
+      "eval.every=16", "eval.episodes=2", "checkpoint_every=8", "progress=false", "agent=ppo",
+      "agent.rollout_steps=16"]
+
+
+def test_kill_9_mid_stage_with_learning_progress_resumes_row_for_row(tmp_path):
+    ref = tmp_path / "ref"
+    res = run(LP + [f"hydra.run.dir={ref}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    weights = rows(ref / "curriculum.csv")
+    assert len(weights) == 1 + 120 // 6  # the stage's start and every recomputation
+    assert len({tuple(r[f"weight_{t}"] for t in ("no_defenders", "one_defender", "two_defenders"))
+                for r in weights}) > 1, "the weights never moved"
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "run.py", *LP, f"hydra.run.dir={out}"], cwd=ROOT,
+                            env={**os.environ, "MUJOCO_GL": "disable"},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ck, deadline = out / "checkpoints" / "last.pt", time.time() + 300
+    while time.time() < deadline:  # after a mid-stage checkpoint that holds recomputed weights
+        try:
+            state = torch.load(ck, weights_only=False) if ck.exists() else None
+        except Exception:
+            state = None
+        if state and state["mid_stage"] and state["progress"]["curriculum_rows"] >= 3:
+            break
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert len(rows(out / "metrics.csv")) < 120, "the run finished before it was killed"
+    res = run([f"resume={out}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert without_wall(rows(out / "metrics.csv")) == without_wall(rows(ref / "metrics.csv"))
+    assert rows(out / "eval.csv") == rows(ref / "eval.csv")
+    assert rows(out / "curriculum.csv") == weights
+
+
+def test_rehearsal_plays_earlier_tasks_on_its_share_of_resets_and_promotion_counts_the_stage_only(tmp_path):
+    out = tmp_path / "rehearse"
+    res = run(["curriculum=three_stage_rehearsal", "curriculum.stages.no_defenders.episodes=24",
+               "curriculum.stages.one_defender.episodes=600", "curriculum.stages.two_defenders.episodes=600",
+               "curriculum.stages.two_defenders.rehearse=0.5", "env.time_limit=0.1", "sim.num_envs=24",
+               "eval.every=0", "progress=false", "agent=ppo", f"hydra.run.dir={out}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    table = rows(out / "metrics.csv")
+    by_stage = {s: [r["task"] for r in table if r["stage_name"] == s] for s in ("one_defender", "two_defenders")}
+    assert len(by_stage["one_defender"]) == 600  # rehearsal episodes are part of the stage's budget
+    assert set(by_stage["one_defender"]) == {"one_defender", "no_defenders"}
+    share = by_stage["one_defender"].count("no_defenders") / 600
+    assert abs(share - 0.2) < 0.06
+    final = by_stage["two_defenders"]
+    assert abs(final.count("two_defenders") / 600 - 0.5) < 0.07
+    assert abs(final.count("no_defenders") - final.count("one_defender")) < 80  # uniform over earlier tasks
+    assert {r["task"] for r in table if r["stage_name"] == "no_defenders"} == {"no_defenders"}
+
+
+@pytest.mark.parametrize("backend", ["batch", "composer"])
+def test_absent_defenders_in_a_mixed_batch_observe_as_a_per_task_model_does(backend):
+    from envs import layout, make_vec_env
+    from envs.config import EnvConfig, SimConfig
+    base = EnvConfig(time_limit=2.0)
+    tasks = [dataclasses.replace(base, defenders=d) for d in (0, 1, 2)]
+    sim = SimConfig(backend=backend, num_envs=3, nthread=1)
+    mixed = make_vec_env(base, sim, 5, tasks=tasks)
+    mixed.draw_tasks = lambda ids: np.asarray(ids) % 3  # environment i plays i defenders
+    alone = [make_vec_env(t, sim, 5) for t in tasks]  # today's per-task models, the same seeds
+    sl = layout.slices(base.max_defenders, base.history_obs)
+    rng = np.random.default_rng(0)
+    obs, ref = mixed.reset(), [a.reset() for a in alone]
+    for step in range(25):
+        for i in range(3):
+            for k in range(2):
+                for piece, _ in layout.defender_slot(k):
+                    assert np.array_equal(obs[i][:, sl[piece]], ref[i][i][:, sl[piece]]) or k < i, (step, i, piece)
+                assert obs[i][0, sl[f"opponent_{k}_present"]][0] == float(k < i)
+            assert np.allclose(obs[i], ref[i][i], atol=1e-8), (step, i)
+        actions = rng.uniform(-1, 1, (3, 2, 3))
+        obs, ev, _ = mixed.step(actions)
+        ref = [a.step(actions)[0] for a in alone]
+        assert ev.task.tolist() == [0, 1, 2]
+
+
+def test_a_mixed_batch_matches_mixed_composer_environments():
+    from envs import make_vec_env
+    from envs.config import EnvConfig, SimConfig
+    base = EnvConfig(time_limit=1.0)
+    tasks = [dataclasses.replace(base, defenders=d) for d in (2, 0, 1)]
+    envs = []
+    for backend in ("batch", "composer"):
+        e = make_vec_env(base, SimConfig(backend=backend, num_envs=4, nthread=1), 9, tasks=tasks)
+        draws = np.random.default_rng(3)
+        e.draw_tasks = lambda ids, d=draws: d.integers(0, 3, len(ids))
+        envs.append(e)
+    rng = np.random.default_rng(1)
+    a, b = envs[0].reset(), envs[1].reset()
+    for _ in range(30):  # episodes of 10 steps: three resets per environment, new tasks each
+        assert np.allclose(a, b, atol=1e-6)
+        actions = rng.uniform(-1, 1, (4, 2, 3))
+        (a, ea, _), (b, eb, _) = envs[0].step(actions), envs[1].step(actions)
+        assert ea.task.tolist() == eb.task.tolist() and ea.done.tolist() == eb.done.tolist()
+
+
+@pytest.mark.parametrize("override,needle", [
+    (["curriculum=mixture", "curriculum.stages.mixture.tasks.no_defenders.weight=0",
+      "curriculum.stages.mixture.tasks.one_defender.weight=0", "curriculum.stages.mixture.tasks.two_defenders.weight=0"],
+     "curriculum.stages.mixture.tasks: the weights sum to 0.0; they must sum to a positive number"),
+    (["curriculum=mixture", "curriculum.stages.mixture.tasks.one_defender.weight=-1"],
+     "curriculum.stages.mixture.tasks.one_defender.weight=-1: must be a number >= 0"),
+    (["curriculum=mixture", "curriculum.stages.mixture.sampler=greedy"],
+     "curriculum.stages.mixture.sampler='greedy': unknown sampler; allowed: fixed, mixture, learning_progress"),
+    (["curriculum=learning_progress", "+curriculum.stages.learning_progress.sampler.speed=2"],
+     "curriculum.stages.learning_progress.sampler.speed: not an option of sampler 'learning_progress'; "
+     "its options: name, every, fast_rate, slow_rate, epsilon"),
+    (["curriculum=learning_progress", "curriculum.stages.learning_progress.sampler.epsilon=1.5"],
+     "curriculum.stages.learning_progress.sampler.epsilon=1.5: must be a number in [0, 1]"),
+    (["+curriculum.stages.one_defender.patience=3"],
+     "curriculum.stages.one_defender.patience: unknown stage key; allowed: env, reward, tasks, sampler, "
+     "rehearse, combine, threshold, window, min_episodes, episodes, max_episodes"),
+    (["curriculum=three_stage_rehearsal", "curriculum.stages.one_defender.rehearse=1.0"],
+     "curriculum.stages.one_defender.rehearse=1.0: must be in [0, 1)"),
+    (["curriculum=three_stage_rehearsal", "curriculum.stages.one_defender.rehearse=-0.1"],
+     "curriculum.stages.one_defender.rehearse=-0.1: must be in [0, 1)"),
+    (["curriculum=three_stage_rehearsal", "curriculum.stages.no_defenders.rehearse=0.1"],
+     "curriculum.stages.no_defenders.rehearse=0.1: the first stage has no earlier tasks to rehearse"),
+    (["curriculum=mixture", "+curriculum.stages.mixture.tasks.two_defenders.env.time_limit=5"],
+     "curriculum.stages.mixture: tasks of one stage (rehearsed ones included) may differ only in defenders, "
+     "start; env.time_limit differs"),
+    (["curriculum=mixture", "+curriculum.stages.mixture.tasks.one_defender.speed=1"],
+     "curriculum.stages.mixture.tasks.one_defender.speed: unknown task key; allowed: env, reward, weight"),
+    (["curriculum=mixture", "curriculum.stages.mixture.sampler=fixed"],
+     "curriculum.stages.mixture.sampler=fixed plays one task; the stage has 3 (use mixture)"),
+])
+def test_bad_curriculum_input_is_one_line_and_exit_2(override, needle, tmp_path):
+    res = run(override + ["progress=false", f"hydra.run.dir={tmp_path / 'bad'}"], timeout=120)
+    assert res.returncode == 2, res.stderr[-1500:]
+    assert needle in res.stderr, res.stderr[-1500:]
+    assert len([line for line in res.stderr.splitlines() if line.strip()]) == 1, res.stderr
+    assert not (tmp_path / "bad" / "metrics.csv").exists()
+
+
+NEW_RULE = """
+from typing import Optional
+import curriculum.promotion as promotion
+
+@promotion.rule("patience")  # a new rule: one class, nothing else edited
+class Patience(promotion.Rule):
+    options = {"patience": (Optional[int], None)}
+    ends = True
+
+    @staticmethod
+    def holds(stage, p):
+        return p.count >= stage.patience
+
+from curriculum.stages import STAGE_KEYS, StageConfig
+assert "patience" in STAGE_KEYS
+p = promotion.Promotion(StageConfig(patience=3))
+print([p.add(True) for _ in range(3)])
+"""
+
+
+def test_a_new_promotion_rule_is_one_registered_class_whose_option_becomes_a_stage_key():
+    res = subprocess.run([sys.executable, "-c", NEW_RULE], cwd=ROOT, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert res.stdout.strip() == "[None, None, 'patience']"
