@@ -24,6 +24,7 @@ BASE_FIELDS = [
 TASK_KEYS = ("env", "reward", "weight")
 StageConfig = dataclasses.make_dataclass(
     "StageConfig", BASE_FIELDS + [(k, typ, default) for r in RULES.values() for k, (typ, default) in r.options.items()])
+StageConfig.__module__ = __name__  # pickled by reference (joblib's workers import it from here)
 STAGE_KEYS = tuple(f.name for f in dataclasses.fields(StageConfig))
 # keys a stage gained after runs were published; at their default they are not part of a run's
 # identity (curriculum/restart.py), so those runs still resume and skip as before

@@ -84,7 +84,7 @@ LP = ["curriculum=learning_progress", "curriculum.stages.learning_progress.episo
       "curriculum.stages.learning_progress.sampler.every=6", "env=env1", "reward=env1",
       "env.start.ball.x=[8.0,11.0]", "env.start.ball.y=[-1.0,1.0]", "env.time_limit=1.0", "sim.num_envs=4",
       "eval.every=16", "eval.episodes=2", "checkpoint_every=8", "progress=false", "agent=ppo",
-      "agent.rollout_steps=16"]
+      "agent.rollout_steps=16", "logger=tensorboard"]
 
 
 def test_kill_9_mid_stage_with_learning_progress_resumes_row_for_row(tmp_path):
@@ -116,6 +116,10 @@ def test_kill_9_mid_stage_with_learning_progress_resumes_row_for_row(tmp_path):
     assert without_wall(rows(out / "metrics.csv")) == without_wall(rows(ref / "metrics.csv"))
     assert rows(out / "eval.csv") == rows(ref / "eval.csv")
     assert rows(out / "curriculum.csv") == weights
+    from tests.test_run import tensorboard_scalars
+    tb = tensorboard_scalars(out)  # the weights in TensorBoard too, each recomputation once
+    assert [(s, round(v, 5)) for s, v in tb["curriculum/weight_two_defenders"]] == [
+        (int(r["episode"]), round(float(r["weight_two_defenders"]), 5)) for r in weights]
 
 
 def test_rehearsal_plays_earlier_tasks_on_its_share_of_resets_and_promotion_counts_the_stage_only(tmp_path):

@@ -5,7 +5,8 @@ whose stage lengths and trial counts are shrunk), in README order, so that `comp
 runs/...` reads what the commands before it wrote. Appended overrides shrink episodes
 (env.time_limit) and evaluations and keep single runs in directories of their own.
 Synopsis lines (with <placeholders> or [options]) are not runnable and are skipped, as is
-the SLURM line (no cluster here; the same line with submitit_local runs).
+the SLURM line (no cluster here; the same line with submitit_local runs) and the lines marked
+"the study loop", which tests/test_studies.py runs unshrunk.
 """
 import os
 import re
@@ -31,7 +32,8 @@ def readme_commands():
             while cmd.endswith("\\"):
                 i += 1
                 cmd = cmd[:-1].rstrip() + " " + lines[i].strip()
-            commands.append(cmd.split("  #")[0].strip())
+            if "# the study loop" not in cmd:  # tests/test_studies.py runs those as written
+                commands.append(cmd.split("  #")[0].strip())
         i += 1
     return commands
 

@@ -273,3 +273,51 @@ def test_sigterm_to_a_joblib_study_stops_its_workers_and_the_study_resumes(tmp_p
     assert logs.count("resuming from its checkpoint") == 2, logs[-2000:]
     for metrics in tmp_path.glob("*/metrics.csv"):
         assert [int(r["episode"]) for r in csv.DictReader(open(metrics))] == list(range(1, 401))
+
+
+def study_loop():
+    """The README's "study loop" commands, as a user's shell would split them."""
+    lines, out, i = (ROOT / "README.md").read_text().splitlines(), [], 0
+    while i < len(lines):
+        cmd = lines[i].strip()
+        while cmd.endswith("\\"):
+            i += 1
+            cmd = cmd[:-1].rstrip() + " " + lines[i].strip()
+        if cmd.startswith("python ") and "# the study loop" in cmd:
+            out.append(cmd.split("  #")[0].split())
+        i += 1
+    return out
+
+
+def test_the_readme_study_loop_runs_publishes_compares_and_skips_finished_jobs_when_run_again(tmp_path):
+    loop = study_loop()
+    assert [c[1] for c in loop] == ["run.py", "-m", "compare.py"]
+    for p in ROOT.iterdir():  # a scratch project: the code linked, runs/ and docs/ its own
+        if p.name not in ("runs", "docs", ".git", ".venv") and not p.name.startswith("."):
+            (tmp_path / p.name).symlink_to(p)
+    env = {**os.environ, "MUJOCO_GL": "disable"}
+    go = lambda args: subprocess.run([sys.executable, *args[1:]], cwd=tmp_path, env=env, capture_output=True,
+                                     text=True, timeout=900)
+    res = go(loop[0])
+    assert res.returncode == 0, res.stderr[-2000:]
+    sweep = tmp_path / "runs" / "studies" / "paper_env3"
+    jobs = finished_jobs(sweep)
+    assert len(jobs) == 4 and all(s["status"] == "finished" for s in jobs.values())  # 2 curricula x 2 seeds
+    before = {name: digests(sweep / name) for name in jobs}
+    for step in loop[1:]:
+        res = go(step)
+        assert res.returncode == 0, res.stderr[-2000:]
+    out = tmp_path / "docs" / "results" / "my_env3" / "comparison"
+    table = list(csv.DictReader(open(out / "results.csv")))
+    assert sorted(r["condition"] for r in table) == ["curriculum=none", "curriculum=three_stage"]
+    assert all(r["seeds"] == "2" for r in table)
+    other = next(r for r in table if r["condition"] == "curriculum=three_stage")
+    for key in ("diff_final", "diff_final_p", "diff_at_final_stage", "diff_at_final_stage_p",
+                "success_at_final_stage_4_mean"):
+        assert other[key] not in ("", "nan"), key
+    assert {"success_vs_episodes.png", "success_vs_final_stage_episodes.png"} <= {p.name for p in out.glob("*.png")}
+    assert "Δ success at final-stage 4" in (out / "results.md").read_text()  # the differences table
+    # the study again: every job is finished, so nothing runs and nothing changes
+    res = go(loop[0])
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert {name: digests(sweep / name) for name in jobs} == before
