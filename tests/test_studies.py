@@ -34,6 +34,8 @@ def finished_jobs(sweep: Path):
      {("env3", "shaped", "three_stage")}),
     ("paper_env3_progress", ["seed=0", "curriculum=none", "curriculum.stages.two_defenders.episodes=3"],
      {("env3", "progress", "none")}),
+    ("curricula_env3", ["seed=0", "curriculum.episodes_scale=0.0001"],
+     {("env3", "shaped", "three_stage_rehearsal"), ("env3", "shaped", "mixture"), ("env3", "shaped", "learning_progress")}),
 ])
 def test_each_study_composes_and_runs_end_to_end_at_a_tiny_budget(study, extra, conditions, tmp_path):
     sweep = tmp_path / study
@@ -56,16 +58,18 @@ def test_the_full_study_configs_sweep_five_seeds_per_condition():
     importlib.import_module("run")
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         for study, swept in (("paper_env1", {"agent"}), ("paper_env2", {"agent", "reward"}),
-                             ("paper_env3", {"agent", "curriculum"}), ("paper_env3_progress", {"curriculum"})):
+                             ("paper_env3", {"agent", "curriculum"}), ("curricula_env3", {"curriculum"}),
+                             ("paper_env3_progress", {"curriculum"})):
             cfg = compose(config_name="config", overrides=[f"+experiment={study}"], return_hydra_config=True)
             params = cfg.hydra.sweeper.params
             assert params.seed == "range(5)"
             assert set(params) - {"seed"} == swept
             assert params.get("agent", "reinforce,ppo") == "reinforce,ppo"  # both learners where swept
             assert cfg.hydra.sweep.dir == f"runs/studies/{study}"
-            if study.startswith("paper_env3"):
-                assert cfg.curriculum.name == "three_stage"
-                assert sum(s.episodes for s in cfg.curriculum.stages.values()) == 30000  # none: 30000 too
+            if "env3" in study:
+                for name in params.curriculum.split(","):  # every curriculum 30000 episodes in all
+                    c = compose(config_name="config", overrides=[f"+experiment={study}", f"curriculum={name}"])
+                    assert sum(s.episodes for s in c.curriculum.stages.values()) == 30000, name
     assert cfg.agent.name == "ppo" and cfg.reward.name == "progress"
 
 
