@@ -37,7 +37,7 @@ def load_policy(run_dir: Path, checkpoint: Path, defenders):
     from config_error import ConfigError
     from curriculum.experiment import saved_config, validate
     from curriculum.run_dir import CHECKPOINT, RunDirError, read_checkpoint
-    from curriculum.stages import stage_env
+    from curriculum.stages import stage_tasks
     from envs import layout
 
     try:
@@ -49,7 +49,7 @@ def load_policy(run_dir: Path, checkpoint: Path, defenders):
     except (RunDirError, ConfigError) as e:
         raise ReplayError(str(e)) from None
     name, last = list(cfg.curriculum.stages.items())[-1]
-    env = stage_env(cfg.env, last, name)
+    env = stage_tasks(cfg.env, last, name)[-1].env  # what evaluation plays: the final stage's last task
     if defenders is not None:
         if not 0 <= defenders <= env.max_defenders:
             raise ReplayError(f"--defenders {defenders}: allowed 0..{env.max_defenders}")

@@ -1,6 +1,7 @@
 """Reference backend: N dm_control composer environments stepped one after another."""
 from __future__ import annotations
 
+import re
 from dataclasses import fields
 
 import numpy as np
@@ -17,8 +18,8 @@ def _observation(obs_dict: dict, cfg: EnvConfig, defenders: int) -> np.ndarray:
     """One attacker's vector; defenders at index `defenders` and beyond are absent this episode."""
     parts = []
     for name, size in layout.pieces(cfg.max_defenders, cfg.history_obs):
-        part = name.split("_")[1]
-        k = int(part) if name.startswith("opponent_") and part.isdigit() else -1  # a defender's slot
+        slot = re.match(r"opponent_(\d+)_", name)
+        k = int(slot.group(1)) if slot else -1  # a defender's slot, or not one
         if name.endswith("_present"):
             parts.append(np.array([1.0 if k < defenders else 0.0]))
         elif name in obs_dict and k < defenders:
@@ -30,7 +31,7 @@ def _observation(obs_dict: dict, cfg: EnvConfig, defenders: int) -> np.ndarray:
 
 class ComposerScenario:
     """One scenario on composer, with the episode bookkeeping of envs.events. `tasks`: the
-    scenarios its episodes may play (cfg is compiled; set `task` before a reset)."""
+    scenarios its episodes may play (cfg is the compiled one); reset(k) starts one of task k."""
 
     def __init__(self, cfg: EnvConfig, seed: int, tasks=None):
         self.cfg = cfg
