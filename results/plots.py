@@ -1,4 +1,5 @@
-"""Learning curves (PNG): success against total and final-stage episodes, and reward curves."""
+"""Learning curves (PNG): success against total and final-stage episodes, reward curves, and the
+task weights of curricula that choose tasks as they go."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -10,7 +11,7 @@ matplotlib.use("Agg")  # files only, no screen
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from results.load import Run  # noqa: E402
+from results.load import Run, read_csv  # noqa: E402
 from results.stats import bootstrap_ci  # noqa: E402
 
 
@@ -118,6 +119,34 @@ def _reward_plot(groups, path: Path, window: int) -> bool:
     return True
 
 
+def _weights_plot(groups, path: Path) -> bool:
+    """Per condition whose weights moved (curriculum.csv, learning_progress), one seed's task
+    weights against training episodes: the seed with the lowest number."""
+    moving = {}
+    for name, members in groups.items():
+        r = min(members, key=lambda m: int(m.config.get("seed", 0)))
+        table = [row for row in read_csv(r.path / "curriculum.csv") if row.get("sampler") == "learning_progress"]
+        if len(table) > 1:
+            moving[name] = (r, table)
+    if not moving:
+        return False
+    fig, axes = plt.subplots(1, len(moving), figsize=(6.5 * len(moving), 3.8), squeeze=False)
+    for ax, (name, (r, table)) in zip(axes[0], sorted(moving.items())):
+        for k, key in enumerate(c for c in table[0] if c.startswith("weight_")):
+            ys = [row[key] for row in table]
+            if all(isinstance(y, float) for y in ys):
+                ax.plot([row["episode"] for row in table], ys, color=f"C{k % 10}", label=key[len("weight_"):])
+        ax.set_title(f"{name}, seed {r.config.get('seed', 0)}: task weights", fontsize=9)
+        ax.set_xlabel("training episodes")
+        ax.set_ylim(0, 1)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return True
+
+
 def write(runs: List[Run], out: Path, n_boot: int, smooth: int) -> List[Path]:
     out.mkdir(parents=True, exist_ok=True)
     groups = _groups(runs)
@@ -129,4 +158,6 @@ def write(runs: List[Run], out: Path, n_boot: int, smooth: int) -> List[Path]:
             made.append(out / name)
     if _reward_plot(groups, out / "rewards.png", smooth):
         made.append(out / "rewards.png")
+    if _weights_plot(groups, out / "curriculum_weights.png"):
+        made.append(out / "curriculum_weights.png")
     return made

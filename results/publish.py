@@ -2,7 +2,7 @@
 
 For every run directory below SRC (a sweep or study dir), DST/<the run's path below SRC>/
 gets .hydra/config.yaml (and overrides.yaml), summary.json, stages.json, eval.csv,
-trial.json if any, and metrics.csv and updates.csv gzip-compressed (compare.py reads
+trial.json if any, and metrics.csv, updates.csv and curriculum.csv gzip-compressed (compare.py reads
 the .gz files as they are). Checkpoints and logs are left out. Runs without a
 summary.json (still running or killed) are copied too, so a table of a study in
 progress says which jobs are unfinished; run it again to refresh.
@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 COPY = (".hydra/config.yaml", ".hydra/overrides.yaml", "summary.json", "stages.json", "eval.csv", "trial.json")
-COMPRESS = ("metrics.csv", "updates.csv")
+COMPRESS = ("metrics.csv", "updates.csv", "curriculum.csv")
 
 
 def publish(src: Path, dst: Path) -> list:

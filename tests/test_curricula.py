@@ -116,6 +116,14 @@ def test_kill_9_mid_stage_with_learning_progress_resumes_row_for_row(tmp_path):
     assert without_wall(rows(out / "metrics.csv")) == without_wall(rows(ref / "metrics.csv"))
     assert rows(out / "eval.csv") == rows(ref / "eval.csv")
     assert rows(out / "curriculum.csv") == weights
+    # published (curriculum.csv gzipped), compare.py plots one seed's weights from it
+    from results.publish import publish
+    publish(tmp_path, tmp_path / "published")
+    assert (tmp_path / "published" / "ref" / "curriculum.csv.gz").exists()
+    res = subprocess.run([sys.executable, "compare.py", str(tmp_path / "published" / "ref"), "--bootstrap", "50",
+                          "--out", str(tmp_path / "cmp")], cwd=ROOT, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert (tmp_path / "cmp" / "curriculum_weights.png").exists()
     from tests.test_run import tensorboard_scalars
     tb = tensorboard_scalars(out)  # the weights in TensorBoard too, each recomputation once
     assert [(s, round(v, 5)) for s, v in tb["curriculum/weight_two_defenders"]] == [
