@@ -1,0 +1,5 @@
+- agent=ppo
+- seed=2
+- +experiment=paper_env1
+- sim.nthread=1
+- progress=False

@@ -1,0 +1,5 @@
+- agent=reinforce
+- seed=1
+- +experiment=paper_env1
+- sim.nthread=1
+- progress=False
