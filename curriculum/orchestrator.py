@@ -168,7 +168,7 @@ class Orchestrator:
         env = make_vec_env(self.stage_envs[si], cfg.sim, seed=cfg.seed * 1000 + si, tasks=[t.env for t in tasks])
         n = env.num_envs
         promo = Promotion(stage)
-        name_, options = stage_sampler(stage, tasks[:own], f"curriculum.stages.{name}")
+        name_, options = stage_sampler(stage, f"curriculum.stages.{name}")
         sampler = SAMPLERS[name_]([t.name for t in tasks[:own]], [t.weight for t in tasks[:own]], **options)
         draw_rng = np.random.default_rng([cfg.seed, si, 29])
         env.draw_tasks = lambda ids: self._draw(ids, sampler, draw_rng, stage.rehearse, own, len(tasks))

@@ -125,7 +125,7 @@ def same_model(tasks: list, where: str) -> None:
                           f"{', '.join(k for k in ENV_TASK_KEYS if k != 'name')}; env.{e} differs") from None
 
 
-def stage_sampler(stage, tasks: list, where: str):
+def stage_sampler(stage, where: str):
     """(name, options) of the stage's sampler; null means fixed for one task, else mixture."""
     spec = stage.sampler if stage.sampler is not None else ("mixture" if stage.tasks else "fixed")
     return sampler_options(spec, where)
@@ -148,7 +148,7 @@ def validate_curriculum(cfg: CurriculumConfig, base_env: EnvConfig) -> None:
         if s.combine not in COMBINE:
             raise ConfigError(f"{where}.combine={s.combine!r}: allowed {', '.join(COMBINE)}")
         tasks = stage_tasks(base_env, s, name)
-        sampler = stage_sampler(s, tasks, where)[0]
+        sampler = stage_sampler(s, where)[0]
         if sampler == "fixed" and len(tasks) > 1:
             raise ConfigError(f"{where}.sampler=fixed plays one task; the stage has {len(tasks)} (use mixture)")
         if isinstance(s.rehearse, bool) or not isinstance(s.rehearse, (int, float)) or not 0.0 <= s.rehearse < 1.0:

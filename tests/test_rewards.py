@@ -176,3 +176,16 @@ def test_a_stage_weight_override_keeps_the_terms_options():
     from curriculum.orchestrator import stage_reward
     base = RewardConfig(terms={"ball_progress": {"weight": 1.0, "gate": "all_touched"}})
     assert stage_reward(base, {"ball_progress": 0.5}).terms["ball_progress"] == {"weight": 0.5, "gate": "all_touched"}
+
+
+def test_each_environment_is_paid_by_its_tasks_reward_over_the_union_of_terms():
+    from rewards import TaskRewards
+    rewards = TaskRewards([reward(SPARSE), reward({"first_touch": 2.0, "goal_after_all_touched": 5.0})])
+    assert rewards.names == ["goal_after_all_touched", "first_touch"]
+    # three environments: task 0, task 1, task 1; the first two touch (both attackers), the third scores
+    ev = combine(EnvConfig(), np.array([[1, 1], [1, 1], [0, 0]], bool), np.array([[0, 0], [0, 0], [1, 1]], bool),
+                 np.array([False, False, True]), np.zeros(3, bool), np.zeros(3, bool), np.ones(3, int),
+                 task=[0, 1, 1])
+    paid = rewards(ev)
+    assert paid.tolist() == [[0.0, 0.0], [0.0, 2.0], [5.0, 0.0]]  # task 0 has no first_touch term
+    assert rewards.split(paid[1], 1) == (0.0, 2.0) and rewards.split(paid[2], 1) == (5.0, 0.0)
