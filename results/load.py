@@ -87,9 +87,14 @@ def with_defaults(config) -> dict:
     reproduces it where a default changed behaviour (experiment.INTRODUCED), else at their
     defaults, so an old run does not differ from a new one by a key it never had."""
     from curriculum.experiment import fill_introduced
+    from curriculum.stages import LATER_STAGE_KEYS
     config = OmegaConf.create(OmegaConf.to_container(config)) if config is not None else OmegaConf.create()
     fill_introduced(config)
-    return OmegaConf.to_container(OmegaConf.merge(_defaults(), config), resolve=False)
+    out = OmegaConf.to_container(OmegaConf.merge(_defaults(), config), resolve=False)
+    for stage in (out.get("curriculum", {}).get("stages") or {}).values():  # stages are a free mapping
+        for key, default in LATER_STAGE_KEYS.items():
+            stage.setdefault(key, default)
+    return out
 
 
 def load_run(path: Path) -> Run:

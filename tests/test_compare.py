@@ -7,7 +7,7 @@ import pytest
 
 from results.stats import (bootstrap_ci, difference_ci, episodes_to_level, iqm, normalised_auc, permutation_p,
                            success_at_final_stage)
-from tests.cli import TINY_SINGLE, run
+from tests.cli import ROOT, TINY_SINGLE, run
 
 RUN_FILES = (".hydra/config.yaml", "metrics.csv", "eval.csv", "stages.json", "summary.json", "checkpoints/last.pt")
 
@@ -187,3 +187,19 @@ def test_options_a_run_predates_get_the_values_that_reproduce_it():
     later = OmegaConf.create({"env": {"history_obs": True}, "sim": {"stagger": True}, "agent": {"name": "ppo"}})
     fill_introduced(later)
     assert "obs_norm" not in later.agent and later.env.history_obs is True
+
+
+def test_a_run_from_before_task_stages_compares_with_one_made_after_as_one_condition(tmp_path):
+    # a published run made before stages had tasks, sampler and rehearse, beside a copy whose
+    # config names them at their defaults (as today's runs do): one condition, not two
+    from omegaconf import OmegaConf
+    old = next((ROOT / "docs" / "results" / "env3_0def_final").glob("*agent=reinforce*seed=0*"))
+    shutil.copytree(old, tmp_path / "before")
+    shutil.copytree(old, tmp_path / "after")
+    cfg = OmegaConf.load(tmp_path / "after" / ".hydra" / "config.yaml")
+    assert "tasks" not in cfg.curriculum.stages.train
+    cfg.curriculum.stages.train.update({"tasks": {}, "sampler": None, "rehearse": 0.0})
+    OmegaConf.save(cfg, tmp_path / "after" / ".hydra" / "config.yaml")
+    res = run([str(tmp_path), "--no-plots", "--out", str(tmp_path / "cmp")], script="compare.py")
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "conditions differ in: nothing (one condition)" in res.stdout, res.stdout[:500]
