@@ -14,3 +14,23 @@ def run(args, script="run.py", timeout=600, **kw):
     env = {**os.environ, "MUJOCO_GL": "disable"}
     return subprocess.run([sys.executable, script, *args], cwd=ROOT, env=env, capture_output=True,
                           text=True, timeout=timeout, **kw)
+
+
+def kill_when(proc, checkpoint: Path, ready, timeout=300, poll=0.05) -> None:
+    """SIGKILL proc once its checkpoint satisfies ready(state) (a file caught mid-write is read
+    again at the next poll), or at the timeout; the caller checks the run did not finish first."""
+    import signal
+    import time
+
+    import torch
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        try:
+            state = torch.load(checkpoint, weights_only=False) if checkpoint.exists() else None
+        except Exception:
+            state = None
+        if state and ready(state):
+            break
+        time.sleep(poll)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()

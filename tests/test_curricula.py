@@ -3,16 +3,13 @@ registered promotion rules and samplers (curriculum/promotion.py, curriculum/sam
 import csv
 import dataclasses
 import os
-import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
-import torch
 
-from tests.cli import ROOT, run
+from tests.cli import ROOT, kill_when, run
 
 
 def rows(path):
@@ -99,17 +96,9 @@ def test_kill_9_mid_stage_with_learning_progress_resumes_row_for_row(tmp_path):
     proc = subprocess.Popen([sys.executable, "run.py", *LP, f"hydra.run.dir={out}"], cwd=ROOT,
                             env={**os.environ, "MUJOCO_GL": "disable"},
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    ck, deadline = out / "checkpoints" / "last.pt", time.time() + 300
-    while time.time() < deadline:  # after a mid-stage checkpoint that holds recomputed weights
-        try:
-            state = torch.load(ck, weights_only=False) if ck.exists() else None
-        except Exception:
-            state = None
-        if state and state["mid_stage"] and state["progress"]["curriculum_rows"] >= 3:
-            break
-        time.sleep(0.02)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    # after a mid-stage checkpoint that holds recomputed weights
+    kill_when(proc, out / "checkpoints" / "last.pt",
+              lambda s: s["mid_stage"] and s["progress"]["curriculum_rows"] >= 3, poll=0.02)
     assert len(rows(out / "metrics.csv")) < 120, "the run finished before it was killed"
     res = run([f"resume={out}"])
     assert res.returncode == 0, res.stderr[-2000:]

@@ -3,16 +3,13 @@ import csv
 import hashlib
 import json
 import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
-import torch
 
-from tests.cli import ROOT, run
+from tests.cli import ROOT, kill_when, run
 
 TINY = ["env.time_limit=1.0", "sim.num_envs=4", "eval.every=8", "eval.episodes=2", "checkpoint_every=4",
         "curriculum.stages.no_defenders.episodes=10", "curriculum.stages.one_defender.episodes=9",
@@ -115,19 +112,9 @@ def test_kill_and_resume_matches_the_uninterrupted_run_row_for_row(agent, logger
     env = {**os.environ, "MUJOCO_GL": "disable"}
     proc = subprocess.Popen([sys.executable, "run.py", *TINY, *extra, f"hydra.run.dir={out}"], cwd=ROOT, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    ck = out / "checkpoints" / "last.pt"
-    deadline = time.time() + 300
-    while time.time() < deadline:  # kill after a mid-stage checkpoint in the second stage
-        if ck.exists() and (out / "stages.json").exists():
-            try:
-                state = torch.load(ck, weights_only=False)
-            except Exception:
-                state = None
-            if state and state["mid_stage"] and state["progress"]["stage"] >= 1:
-                break
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    # kill after a mid-stage checkpoint in the second stage
+    kill_when(proc, out / "checkpoints" / "last.pt", lambda s: (out / "stages.json").exists()
+              and s["mid_stage"] and s["progress"]["stage"] >= 1)
     assert len(rows(out / "metrics.csv")) < 30, "the run finished before it was killed"
     res = run([f"resume={out}"])
     assert res.returncode == 0, res.stderr[-2000:]
