@@ -41,23 +41,23 @@ class CsvLog:
     def __init__(self, path: Path, columns: List[str], keep_rows: int = 0):
         self.path, self.columns = path, columns
         if keep_rows and path.exists():
-            self._truncate(keep_rows)
-            with open(path, newline="") as f:  # a run resumed by a later version keeps its header
-                self.columns = next(csv.reader(f))
+            self.columns = self._truncate(keep_rows)  # a run resumed by a later version keeps its header
             self.f = open(path, "a", newline="")
         else:
             self.f = open(path, "w", newline="")
             self.f.write(",".join(columns) + "\n")
         self.writer = csv.DictWriter(self.f, fieldnames=self.columns, extrasaction="ignore")
 
-    def _truncate(self, keep_rows: int) -> None:
-        """Keep the header and the first keep_rows rows (those the checkpoint accounts for)."""
+    def _truncate(self, keep_rows: int) -> List[str]:
+        """Keep the header and the first keep_rows rows (those the checkpoint accounts for);
+        return the header's columns."""
         with open(self.path, newline="") as f:
             lines = f.read().splitlines(keepends=True)
         if len(lines) - 1 < keep_rows:
             raise RunDirError(f"{self.path} has {len(lines) - 1} rows but the checkpoint expects "
                               f"{keep_rows}: the run directory was modified")
         write_atomic(self.path, "".join(lines[:keep_rows + 1]).encode())
+        return next(csv.reader(lines[:1]))
 
     def write(self, row: dict) -> None:
         self.writer.writerow(row)

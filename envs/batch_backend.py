@@ -245,8 +245,9 @@ class BatchVecEnv:
             o[:, L.sl["prev_action"]] = self.prev_action[:, i]
             o[:, L.sl["world_zaxis"]] = xmat[:, 2]
             o[:, L.present] = 1.0
-            for k, cols in enumerate(L.slot):  # absent this episode: zeros, presence 0
-                o[np.ix_(self.defenders <= k, cols)] = 0.0
+            if self.ghosts is not None:  # a task with fewer defenders: theirs are zeros, presence 0
+                for k, cols in enumerate(L.slot):
+                    o[np.ix_(self.defenders <= k, cols)] = 0.0
             for name, feature in L.landmarks:
                 d = len(feature)  # legacy_base.add_egocentric_vector: (feature - origin) @ xmat
                 delta = feature[None] - root_pos[:, :d]
