@@ -12,14 +12,25 @@ from __future__ import annotations
 import argparse
 import gzip
 import shutil
+import json
 import sys
 from pathlib import Path
+
+from curriculum.restart import DONE
+from curriculum.run_dir import CHECKPOINT
 
 COPY = (".hydra/config.yaml", ".hydra/overrides.yaml", "summary.json", "stages.json", "eval.csv", "trial.json")
 COMPRESS = ("metrics.csv", "updates.csv", "curriculum.csv")
 
 
-def publish(src: Path, dst: Path) -> list:
+def finished(run: Path) -> bool:
+    try:
+        return json.loads((run / "summary.json").read_text()).get("status") in DONE
+    except (OSError, json.JSONDecodeError):
+        return False
+
+
+def publish(src: Path, dst: Path, resumable: bool = False) -> list:
     runs = sorted(c.parent.parent for c in src.rglob(".hydra/config.yaml"))
     if not runs:
         raise SystemExit(f"publish: error: {src}: no run directories in it")
@@ -36,6 +47,14 @@ def publish(src: Path, dst: Path) -> list:
             if (run / name).exists():
                 with open(run / name, "rb") as f, gzip.GzipFile(out / f"{name}.gz", "wb", mtime=0) as g:
                     shutil.copyfileobj(f, g)
+        checkpoint = out / CHECKPOINT
+        if resumable and not finished(run) and (run / CHECKPOINT).exists():
+            checkpoint.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(run / CHECKPOINT, checkpoint)
+        elif checkpoint.exists() and finished(run):
+            checkpoint.unlink()  # finished since: the checkpoint is not needed any more
+            if not any(checkpoint.parent.iterdir()):
+                checkpoint.parent.rmdir()
     return runs
 
 
@@ -43,11 +62,13 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m results.publish", description=__doc__.splitlines()[0])
     p.add_argument("src", type=Path)
     p.add_argument("dst", type=Path)
+    p.add_argument("--resumable", action="store_true",
+                   help="also copy unfinished runs' last checkpoints, for python -m results.restore")
     args = p.parse_args(argv)
     if not args.src.is_dir():
         print(f"publish: error: {args.src}: no such directory", file=sys.stderr)
         return 2
-    runs = publish(args.src, args.dst)
+    runs = publish(args.src, args.dst, args.resumable)
     print(f"published {len(runs)} runs from {args.src} to {args.dst}")
     return 0
 

@@ -132,6 +132,51 @@ def test_a_killed_study_run_again_skips_finished_jobs_resumes_the_killed_one_and
     assert rows(killed_job / "updates.csv") == rows(reference / "updates.csv")
 
 
+def test_a_study_published_resumable_mid_job_restores_elsewhere_and_continues_row_for_row(tmp_path):
+    """A study longer than one sitting: publish it with its checkpoints, restore it on
+    another machine (here another directory), run the study again there."""
+    from tests.cli import kill_when
+    sweep, pub, again = tmp_path / "study", tmp_path / "published", tmp_path / "again"
+    res = run([*STUDY, "seed=0", f"hydra.sweep.dir={sweep}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    proc = subprocess.Popen([sys.executable, "run.py", *STUDY, "seed=1", f"hydra.sweep.dir={sweep}"], cwd=ROOT,
+                            env={**os.environ, "MUJOCO_GL": "disable"},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    done = next(sweep.glob("*seed=0*"))
+    killed = sweep / done.name.replace("seed=0", "seed=1")
+    kill_when(proc, killed / "checkpoints" / "last.pt", lambda st: st["mid_stage"] and st["progress"]["episodes"] >= 4)
+    assert not (killed / "summary.json").exists(), "the job ended before it could be killed"
+    res = subprocess.run([sys.executable, "-m", "results.publish", str(sweep), str(pub), "--resumable"], cwd=ROOT,
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert [p.relative_to(pub).parts[0] for p in pub.rglob("*.pt")] == [killed.name]  # only the unfinished one
+    res = subprocess.run([sys.executable, "-m", "results.restore", str(pub), str(again)], cwd=ROOT,
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "restored 2 runs" in res.stdout and "1 to resume" in res.stdout
+    done = again / done.name
+    assert rows(done / "metrics.csv") == rows(sweep / done.name / "metrics.csv")
+    before = digests(done)
+    res = run([*STUDY, "seed=0,1", f"hydra.sweep.dir={again}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "resuming from its checkpoint" in res.stdout + res.stderr
+    assert digests(done) == before  # skipped
+    ref = tmp_path / "reference"
+    res = run([*STUDY, "seed=1", f"hydra.sweep.dir={ref}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    for name in ("metrics.csv", "eval.csv", "updates.csv"):
+        assert rows(again / killed.name / name) == rows(ref / killed.name / name), name
+    # restoring again leaves the continued runs alone
+    res = subprocess.run([sys.executable, "-m", "results.restore", str(pub), str(again)], cwd=ROOT,
+                         capture_output=True, text=True)
+    assert res.returncode == 0 and "restored 0 runs" in res.stdout and "2 already there" in res.stdout
+    assert len(rows(again / killed.name / "metrics.csv")) == 12
+    # and publishing the finished study drops the checkpoint it no longer needs
+    res = subprocess.run([sys.executable, "-m", "results.publish", str(again), str(pub), "--resumable"], cwd=ROOT,
+                         capture_output=True, text=True)
+    assert res.returncode == 0 and not list(pub.rglob("*.pt")) and not list(pub.rglob("checkpoints"))
+
+
 def test_a_study_whose_config_changed_refuses_the_old_job_and_keeps_its_files(tmp_path):
     sweep = tmp_path / "study"
     res = run([*STUDY, "seed=0", f"hydra.sweep.dir={sweep}"])

@@ -1,0 +1,64 @@
+"""Turn published results back into run directories: python -m results.restore PUBLISHED RUNS
+
+The inverse of `python -m results.publish --resumable`: every run below PUBLISHED gets
+RUNS/<its path below PUBLISHED>/ with its config, summary, stages and eval files, its
+.csv.gz files unpacked, and (for an unfinished run) its last checkpoint. Running the
+study's command with hydra.sweep.dir=RUNS then skips the finished runs and resumes the
+others from their checkpoints, row for row as if they had never stopped. A run
+directory that already exists in RUNS is left as it is (nothing written is lost).
+"""
+from __future__ import annotations
+
+import argparse
+import gzip
+import shutil
+import sys
+from pathlib import Path
+
+from curriculum.run_dir import CHECKPOINT
+from results.publish import COMPRESS, COPY
+
+
+def restore(published: Path, runs: Path) -> tuple:
+    """(restored, kept): the run directories written, and those already in `runs` and left alone."""
+    found = sorted(c.parent.parent for c in published.rglob(".hydra/config.yaml"))
+    if not found:
+        raise SystemExit(f"restore: error: {published}: no published runs in it")
+    restored, kept = [], []
+    for run in found:
+        out = runs / run.relative_to(published)
+        if out.exists():
+            kept.append(out)
+            continue
+        tmp = out.with_name(out.name + ".restoring")  # a kill leaves no half-restored run dir
+        shutil.rmtree(tmp, ignore_errors=True)
+        for name in (*COPY, CHECKPOINT):
+            if (run / name).exists():
+                (tmp / name).parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(run / name, tmp / name)
+        for name in COMPRESS:
+            if (run / f"{name}.gz").exists():
+                with gzip.open(run / f"{name}.gz", "rb") as f, open(tmp / name, "wb") as g:
+                    shutil.copyfileobj(f, g)
+        tmp.rename(out)
+        restored.append(out)
+    return restored, kept
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m results.restore", description=__doc__.splitlines()[0])
+    p.add_argument("published", type=Path, help="a directory written by python -m results.publish")
+    p.add_argument("runs", type=Path, help="where the run directories go (the study's hydra.sweep.dir)")
+    args = p.parse_args(argv)
+    if not args.published.is_dir():
+        print(f"restore: error: {args.published}: no such directory", file=sys.stderr)
+        return 2
+    restored, kept = restore(args.published, args.runs)
+    unfinished = sum((r / CHECKPOINT).exists() for r in restored)
+    print(f"restored {len(restored)} runs to {args.runs} ({unfinished} to resume from a checkpoint)"
+          + (f"; {len(kept)} already there, left as they are" if kept else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
