@@ -48,7 +48,7 @@ class ReinforceConfig:
     obs_norm: str = "slots"  # slots: agents/networks.ObsNorm's stage-safe statistics; plain: one per column
     normalize_advantage: bool = True
     off_policy: str = "truncated_is"
-    episodes_per_update: int = 4
+    episodes_per_update: int = 16  # 4 collapsed on Env 1 (README, Fig. 5 at full budget)
     max_grad_norm: float = 10.0
     bf16: bool = False
 

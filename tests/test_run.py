@@ -28,7 +28,7 @@ def without_wall(table):
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("runs") / "tiny"
-    res = run(TINY + [f"hydra.run.dir={out}"])
+    res = run(TINY + REINFORCE + [f"hydra.run.dir={out}"])
     assert res.returncode == 0, res.stderr[-2000:]
     return out, res
 
@@ -72,6 +72,7 @@ def test_a_tiny_three_stage_run_writes_every_file_consistently(tiny_run):
 
 
 PPO = ["agent=ppo", "agent.rollout_steps=6", "agent.epochs=2", "agent.minibatches=2"]
+REINFORCE = ["agent.episodes_per_update=2"]  # stages of 9-11 episodes: several updates in each
 
 
 @pytest.fixture(scope="module")
@@ -106,7 +107,7 @@ def tensorboard_scalars(run_dir: Path) -> dict:
 
 @pytest.mark.parametrize("agent,logger", [("reinforce", "csv"), ("ppo", "csv"), ("reinforce", "tensorboard")])
 def test_kill_and_resume_matches_the_uninterrupted_run_row_for_row(agent, logger, tiny_run, tiny_ppo_run, tmp_path):
-    ref, extra = (tiny_run[0], []) if agent == "reinforce" else (tiny_ppo_run[0], PPO)
+    ref, extra = (tiny_run[0], REINFORCE) if agent == "reinforce" else (tiny_ppo_run[0], PPO)
     extra = extra + [f"logger={logger}"]
     out = tmp_path / "killed"
     env = {**os.environ, "MUJOCO_GL": "disable"}
@@ -120,6 +121,7 @@ def test_kill_and_resume_matches_the_uninterrupted_run_row_for_row(agent, logger
     assert res.returncode == 0, res.stderr[-2000:]
     assert without_wall(rows(out / "metrics.csv")) == without_wall(rows(ref / "metrics.csv"))
     assert rows(out / "eval.csv") == rows(ref / "eval.csv")
+    assert len(rows(ref / "updates.csv")) >= 10  # the learner's state was resumed, not only the envs'
     assert rows(out / "updates.csv") == rows(ref / "updates.csv")
     assert json.loads((out / "stages.json").read_text()) == json.loads((ref / "stages.json").read_text())
     if logger == "tensorboard":  # the view holds every row once, as the CSV files after the resume

@@ -85,7 +85,7 @@ def digests(d: Path):
 
 STUDY = ["-m", "+experiment=paper_env2", "agent=reinforce", "reward=sparse", "env.time_limit=1.0", "sim.num_envs=4",
          "curriculum.stages.train.episodes=12", "eval.every=4", "eval.episodes=2", "checkpoint_every=4",
-         "progress=false", "sim.nthread=1"]
+         "agent.episodes_per_update=2", "progress=false", "sim.nthread=1"]
 
 
 def test_a_killed_study_run_again_skips_finished_jobs_resumes_the_killed_one_and_runs_the_rest(tmp_path):
@@ -129,6 +129,7 @@ def test_a_killed_study_run_again_skips_finished_jobs_resumes_the_killed_one_and
     reference = next(ref.glob("*seed=1*"))
     assert resumed == rows(reference / "metrics.csv")
     assert rows(killed_job / "eval.csv") == rows(reference / "eval.csv")
+    assert len(rows(reference / "updates.csv")) >= 4
     assert rows(killed_job / "updates.csv") == rows(reference / "updates.csv")
 
 

@@ -22,6 +22,6 @@ obs_norm: slots            # S: slots = flags unscaled, defender slots from pres
 normalize_advantage: true # advantages scaled to mean 0, std 1 in each update (false shipped)
 off_policy: truncated_is  # none | truncated_is: weight each step by min(1, pi_now / pi_acting), since
                           # with N environments an episode's early steps were taken by older policies
-episodes_per_update: 4    # update once this many episodes have ended, from all of them (1 shipped)
+episodes_per_update: 16   # update once this many episodes have ended, from all of them (1 shipped, then 4; 4 collapsed on Env 1)
 max_grad_norm: 10.0
 bf16: false               # bfloat16 autocast for the update's forward passes (AMX on this CPU)
