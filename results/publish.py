@@ -36,6 +36,15 @@ def publish(src: Path, dst: Path, resumable: bool = False) -> list:
         raise SystemExit(f"publish: error: {src}: no run directories in it")
     for run in runs:
         out = dst / run.relative_to(src)
+        # the checkpoint before the files: a running job's files then hold every row it counts
+        checkpoint = out / CHECKPOINT
+        if resumable and not finished(run) and (run / CHECKPOINT).exists():
+            checkpoint.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(run / CHECKPOINT, checkpoint)
+        elif checkpoint.exists() and finished(run):
+            checkpoint.unlink()  # finished since: the checkpoint is not needed any more
+            if not any(checkpoint.parent.iterdir()):
+                checkpoint.parent.rmdir()
         for name in COPY:
             if (run / name).exists():
                 (out / name).parent.mkdir(parents=True, exist_ok=True)
@@ -47,14 +56,6 @@ def publish(src: Path, dst: Path, resumable: bool = False) -> list:
             if (run / name).exists():
                 with open(run / name, "rb") as f, gzip.GzipFile(out / f"{name}.gz", "wb", mtime=0) as g:
                     shutil.copyfileobj(f, g)
-        checkpoint = out / CHECKPOINT
-        if resumable and not finished(run) and (run / CHECKPOINT).exists():
-            checkpoint.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(run / CHECKPOINT, checkpoint)
-        elif checkpoint.exists() and finished(run):
-            checkpoint.unlink()  # finished since: the checkpoint is not needed any more
-            if not any(checkpoint.parent.iterdir()):
-                checkpoint.parent.rmdir()
     return runs
 
 
