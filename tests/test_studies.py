@@ -178,6 +178,25 @@ def test_a_study_published_resumable_mid_job_restores_elsewhere_and_continues_ro
     assert res.returncode == 0 and not list(pub.rglob("*.pt")) and not list(pub.rglob("checkpoints"))
 
 
+def test_continue_studies_runs_publishes_and_on_a_new_machine_skips_what_is_done(tmp_path):
+    script = ROOT / "results" / "continue_studies.sh"
+    spec = "tiny:" + ":".join(["paper_env2", *STUDY[2:], "seed=0,1"])
+    env = {**os.environ, "RESULTS": str(tmp_path / "published"), "RUNS": str(tmp_path / "first"),
+           "PY": sys.executable, "MUJOCO_GL": "disable"}
+    res = subprocess.run([str(script), spec], cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    pub = tmp_path / "published" / "tiny"
+    summaries = [json.loads(p.read_text()) for p in pub.glob("*/summary.json")]
+    assert len(summaries) == 2 and all(s["status"] == "finished" for s in summaries)
+    assert not list(pub.rglob("*.pt"))
+    res = subprocess.run([str(script), spec], cwd=ROOT, env={**env, "RUNS": str(tmp_path / "second")},
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "restored 2 runs" in res.stdout
+    for job in (tmp_path / "first" / "paper_env2").glob("*seed=*"):
+        assert digests(tmp_path / "second" / "paper_env2" / job.name) == digests(job)  # restored, then skipped
+
+
 def test_a_study_whose_config_changed_refuses_the_old_job_and_keeps_its_files(tmp_path):
     sweep = tmp_path / "study"
     res = run([*STUDY, "seed=0", f"hydra.sweep.dir={sweep}"])
