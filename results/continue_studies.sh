@@ -23,7 +23,7 @@ for spec in "$@"; do
     $PY "$(dirname "$0")/../run.py" -m +experiment="$study" ${overrides//:/ } hydra.sweep.dir="$runs" \
         hydra/launcher=joblib hydra.launcher.n_jobs=2 sim.nthread=1 progress=false
     status=$?
-    kill $publisher
+    kill -STOP $publisher; pkill -P $publisher; kill -KILL $publisher  # with its sleep, which holds stdout
     $PY -m results.publish "$runs" "$RESULTS/$name" --resumable
     [ $status -eq 0 ] || exit $status
 done
