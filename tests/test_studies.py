@@ -193,7 +193,9 @@ def test_continue_studies_runs_publishes_and_on_a_new_machine_skips_what_is_done
                          capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-2000:]
     assert "restored 2 runs" in res.stdout
-    for job in (tmp_path / "first" / "paper_env2").glob("*seed=*"):
+    jobs = sorted((tmp_path / "first" / "paper_env2").glob("*seed=*"))
+    assert len(jobs) == 2
+    for job in jobs:
         assert digests(tmp_path / "second" / "paper_env2" / job.name) == digests(job)  # restored, then skipped
 
 
