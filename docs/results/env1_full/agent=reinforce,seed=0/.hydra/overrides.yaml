@@ -1,0 +1,5 @@
+- agent=reinforce
+- seed=0
+- sim.nthread=1
+- progress=False
+- +experiment=paper_env1

@@ -1,0 +1,5 @@
+- agent=reinforce
+- seed=4
+- +experiment=paper_env1
+- sim.nthread=1
+- progress=False

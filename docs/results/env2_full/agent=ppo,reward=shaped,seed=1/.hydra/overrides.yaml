@@ -1,0 +1,6 @@
+- reward=shaped
+- agent=ppo
+- seed=1
+- sim.nthread=1
+- progress=False
+- +experiment=paper_env2
