@@ -119,12 +119,17 @@ def load_run(path: Path) -> Run:
                reason=summary.get("reason") if summary else None, trial=trial)
 
 
+def run_dirs(root: Path) -> List[Path]:
+    """The run directories below root (each holds .hydra/config.yaml), sorted."""
+    return sorted(c.parent.parent for c in Path(root).rglob(".hydra/config.yaml"))
+
+
 def find_runs(paths: List[str]) -> List[Run]:
     runs = []
     for p in map(Path, paths):
         if not p.is_dir():
             raise CompareError(f"{p}: no such directory; give run or sweep directories (e.g. runs/multirun/<date>/<time>)")
-        found = sorted(c.parent.parent for c in p.rglob(".hydra/config.yaml"))
+        found = run_dirs(p)
         if not found:
             raise CompareError(f"{p}: no runs in it (a run directory holds .hydra/config.yaml)")
         runs += [load_run(d) for d in found]

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import argparse
 import gzip
-import shutil
 import json
+import shutil
 import sys
 from pathlib import Path
 
 from curriculum.restart import DONE
 from curriculum.run_dir import CHECKPOINT
+from results.load import run_dirs
 
 COPY = (".hydra/config.yaml", ".hydra/overrides.yaml", "summary.json", "stages.json", "eval.csv", "trial.json")
 COMPRESS = ("metrics.csv", "updates.csv", "curriculum.csv")
@@ -31,17 +32,17 @@ def finished(run: Path) -> bool:
 
 
 def publish(src: Path, dst: Path, resumable: bool = False) -> list:
-    runs = sorted(c.parent.parent for c in src.rglob(".hydra/config.yaml"))
+    runs = run_dirs(src)
     if not runs:
         raise SystemExit(f"publish: error: {src}: no run directories in it")
     for run in runs:
         out = dst / run.relative_to(src)
         # the checkpoint before the files: a running job's files then hold every row it counts
-        checkpoint = out / CHECKPOINT
-        if resumable and not finished(run) and (run / CHECKPOINT).exists():
+        checkpoint, done = out / CHECKPOINT, finished(run)
+        if resumable and not done and (run / CHECKPOINT).exists():
             checkpoint.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(run / CHECKPOINT, checkpoint)
-        elif checkpoint.exists() and finished(run):
+        elif done and checkpoint.exists():
             checkpoint.unlink()  # finished since: the checkpoint is not needed any more
             if not any(checkpoint.parent.iterdir()):
                 checkpoint.parent.rmdir()

@@ -16,12 +16,13 @@ import sys
 from pathlib import Path
 
 from curriculum.run_dir import CHECKPOINT
+from results.load import run_dirs
 from results.publish import COMPRESS, COPY
 
 
 def restore(published: Path, runs: Path) -> tuple:
     """(restored, kept): the run directories written, and those already in `runs` and left alone."""
-    found = sorted(c.parent.parent for c in published.rglob(".hydra/config.yaml"))
+    found = run_dirs(published)
     if not found:
         raise SystemExit(f"restore: error: {published}: no published runs in it")
     restored, kept = [], []

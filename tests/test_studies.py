@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from tests.cli import ROOT, run
+from tests.cli import ROOT, kill_when, run
 
 TINY = ["env.time_limit=0.5", "sim.num_envs=2", "eval.every=2", "eval.episodes=2", "progress=false"]
 
@@ -136,7 +136,6 @@ def test_a_killed_study_run_again_skips_finished_jobs_resumes_the_killed_one_and
 def test_a_study_published_resumable_mid_job_restores_elsewhere_and_continues_row_for_row(tmp_path):
     """A study longer than one sitting: publish it with its checkpoints, restore it on
     another machine (here another directory), run the study again there."""
-    from tests.cli import kill_when
     sweep, pub, again = tmp_path / "study", tmp_path / "published", tmp_path / "again"
     res = run([*STUDY, "seed=0", f"hydra.sweep.dir={sweep}"])
     assert res.returncode == 0, res.stderr[-2000:]
