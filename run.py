@@ -26,7 +26,7 @@ from curriculum.experiment import ExperimentConfig, saved_config, validate  # no
 from curriculum.orchestrator import Orchestrator, TrainingError  # noqa: E402
 from curriculum.rerun import prepare, rerun_config  # noqa: E402
 from curriculum.restart import previous  # noqa: E402
-from curriculum.run_dir import RunDirError, load_checkpoint  # noqa: E402
+from curriculum.run_dir import RunDirBusy, RunDirError, claimed, load_checkpoint  # noqa: E402
 from curriculum.stages import check_stage_keys  # noqa: E402
 from config_error import ConfigError  # noqa: E402
 
@@ -46,10 +46,13 @@ def train(cfg: ExperimentConfig, run_dir: Path, checkpoint=None, report=None) ->
 
 def resume_run(run_dir: str) -> float:
     path = Path(run_dir)
-    checkpoint = load_checkpoint(path)  # fails first, and clearly, on a missing dir or a bad checkpoint
-    cfg = saved_config(path, f"resume={run_dir}")
-    # a sweep's trial was told its end by the sweeper, so a resumed run reports to nobody
-    return float(train(cfg, path, checkpoint=checkpoint)["objective"])
+    load_checkpoint(path)  # fails first, and clearly, on a missing dir or a bad checkpoint
+    with claimed(path) as claim:
+        claim.keep_hydra_files()
+        checkpoint = load_checkpoint(path)  # the holder may have written a newer one meanwhile
+        cfg = saved_config(path, f"resume={run_dir}")
+        # a sweep's trial was told its end by the sweeper, so a resumed run reports to nobody
+        return float(train(cfg, path, checkpoint=checkpoint)["objective"])
 
 
 def rerun(source: str, overrides) -> float:
@@ -62,11 +65,19 @@ def rerun(source: str, overrides) -> float:
 
 def sweep_job(cfg: ExperimentConfig, run_dir: Path) -> float:
     """One run, linked to its Optuna trial when a sweeper set trial.number. A run directory
-    that already holds this run is continued: finished -> skipped, interrupted -> resumed."""
-    kind, found = previous(run_dir, validate(cfg))
+    that already holds this run is continued: finished -> skipped, interrupted -> resumed;
+    one that another process is running in raises RunDirBusy."""
+    validate(cfg)
+    with claimed(run_dir) as claim:
+        return _job(cfg, run_dir, claim)
+
+
+def _job(cfg: ExperimentConfig, run_dir: Path, claim) -> float:
+    kind, found = previous(run_dir, cfg)
     if kind == "skip":
         log.info("%s already %s: skipped (objective %s)", run_dir, found["status"], found["objective"])
         return float(found["objective"])
+    claim.keep_hydra_files()  # this job's config: put back at its end if a refused job overwrote it
     checkpoint = found if kind == "resume" else None
     if kind == "resume":
         log.info("%s: resuming from its checkpoint at episode %d", run_dir, found["progress"]["episodes"])
@@ -87,6 +98,11 @@ def main(cfg) -> float:
     try:
         check_stage_keys(cfg.curriculum.stages)
         return sweep_job(OmegaConf.to_object(cfg), Path(hydra_cfg.runtime.output_dir))
+    except RunDirBusy as e:
+        if hydra_cfg.mode != RunMode.MULTIRUN:
+            fail(str(e))
+        log.warning("job %s skipped: %s", hydra_cfg.job.num, e)  # another lane of the study has it
+        return float("nan")
     except (ConfigError, RunDirError, TrainingError) as e:
         if hydra_cfg.mode == RunMode.MULTIRUN:  # the job fails, its sweep decides what happens next
             print(f"stepwise: error: job {hydra_cfg.job.num}: {e}", file=sys.stderr)

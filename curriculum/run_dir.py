@@ -6,19 +6,71 @@ leaves either the old or the new file, never half of one.
 from __future__ import annotations
 
 import csv
+import fcntl
 import io
 import json
 import os
+from contextlib import contextmanager
 from pathlib import Path
 from typing import List
 
 import torch
 
 CHECKPOINT = "checkpoints/last.pt"
+LOCK = ".lock"  # held by the process running in the directory; holds its pid
 
 
 class RunDirError(RuntimeError):
     """A run directory that cannot be used: the message says what is wrong."""
+
+
+class RunDirBusy(RunDirError):
+    """Another live process is running in this run directory."""
+
+
+class Claim:
+    """A run directory held by this process (see claimed)."""
+
+    def __init__(self, run_dir: Path):
+        self.run_dir, self.saved = run_dir, {}
+
+    def keep_hydra_files(self) -> None:
+        """From here on .hydra/ is this run's own. Hydra writes it before a job can look for
+        the lock, so a refused job overwrites it: the holder puts these copies back at the end."""
+        self.saved = {q: q.read_bytes() for q in (self.run_dir / ".hydra").glob("*.yaml")}
+
+    def release(self) -> None:
+        for q, data in self.saved.items():
+            if not q.exists() or q.read_bytes() != data:
+                write_atomic(q, data)
+
+
+@contextmanager
+def claimed(run_dir: Path):
+    """Hold run_dir for this process while the block runs, so a second process (another
+    terminal, another lane of the same study) cannot write into it too: it gets RunDirBusy.
+    The OS drops the lock when the holder dies, even of kill -9. The file stays (unlinking
+    it could let two processes each lock a different file of the same name)."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    f = open(run_dir / LOCK, "a+")
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        f.seek(0)
+        holder = f.read().strip() or "unknown"
+        f.close()
+        raise RunDirBusy(f"{run_dir} is being run by another process (pid {holder}); "
+                         "wait for it to end, or stop it first") from None
+    f.seek(0)
+    f.truncate()
+    f.write(f"{os.getpid()}\n")
+    f.flush()
+    claim = Claim(run_dir)
+    try:
+        yield claim
+    finally:
+        claim.release()
+        f.close()  # releases the lock
 
 
 def write_atomic(path: Path, data: bytes) -> None:

@@ -2,28 +2,53 @@
 # Continue the full-budget studies (README, "Results: the paper's studies at full budget")
 # where the last sitting left them, on this or another machine:
 #   results/continue_studies.sh env2_full:paper_env2:agent=ppo env3_full:paper_env3:agent=ppo ...
-# Each argument is <published dir under docs/results>:<experiment>[:<override> ...]. For each in
-# turn: restore its published runs (with their checkpoints) into $RUNS/<experiment>, run
-# the study (finished jobs skip, interrupted ones resume), publish it back with --resumable;
-# while it runs, publish every $EVERY seconds (default 900), so what a sitting leaves behind is
-# at most that old. RESULTS (default docs/results) is where published studies live, RUNS
-# (default runs/studies) where their run directories go.
+# Each argument is <published dir under docs/results>:<experiment>[:<override> ...]. First
+# every study's published runs (with their checkpoints) are restored into $RUNS/<experiment>;
+# then $LANES lanes (default 2, one per core) each run the studies in the given order, one job
+# at a time: finished jobs skip, interrupted ones resume, and a job another lane is running is
+# left to it (the run directory's lock), so no core idles at a study's end. Every $EVERY
+# seconds (default 900), and once at the end, every study is published back with --resumable,
+# so what a sitting leaves behind is at most that old. RESULTS (default docs/results) is where
+# published studies live, RUNS (default runs/studies) where their run directories go.
 set -u
 RESULTS=${RESULTS:-docs/results}
 RUNS=${RUNS:-runs/studies}
 EVERY=${EVERY:-900}
+LANES=${LANES:-2}
 PY=${PY:-.venv/bin/python}
+RUN_PY=$(dirname "$0")/../run.py
 export MUJOCO_GL=${MUJOCO_GL:-disable}
+
+publish_all() {
+    for spec in "$@"; do
+        IFS=: read -r name study _ <<< "$spec"
+        [ -d "$RUNS/$study" ] && $PY -m results.publish "$RUNS/$study" "$RESULTS/$name" --resumable
+    done
+}
+
+lane() {
+    for spec in "$@"; do
+        IFS=: read -r _ study overrides <<< "$spec"
+        $PY "$RUN_PY" -m +experiment="$study" ${overrides//:/ } hydra.sweep.dir="$RUNS/$study" \
+            sim.nthread=1 progress=false || return
+    done
+}
+
 for spec in "$@"; do
-    IFS=: read -r name study overrides <<< "$spec"
-    runs=$RUNS/$study
-    [ -d "$RESULTS/$name" ] && $PY -m results.restore "$RESULTS/$name" "$runs"
-    (while sleep "$EVERY"; do $PY -m results.publish "$runs" "$RESULTS/$name" --resumable; done) &
-    publisher=$!
-    $PY "$(dirname "$0")/../run.py" -m +experiment="$study" ${overrides//:/ } hydra.sweep.dir="$runs" \
-        hydra/launcher=joblib hydra.launcher.n_jobs=2 sim.nthread=1 progress=false
-    status=$?
-    kill -STOP $publisher; pkill -P $publisher; kill -KILL $publisher  # with its sleep, which holds stdout
-    $PY -m results.publish "$runs" "$RESULTS/$name" --resumable
-    [ $status -eq 0 ] || exit $status
+    IFS=: read -r name study _ <<< "$spec"
+    [ -d "$RESULTS/$name" ] && $PY -m results.restore "$RESULTS/$name" "$RUNS/$study"
 done
+(while sleep "$EVERY"; do publish_all "$@"; done) &
+publisher=$!
+lanes=()
+for _ in $(seq "$LANES"); do
+    lane "$@" &
+    lanes+=($!)
+done
+status=0
+for pid in "${lanes[@]}"; do
+    wait "$pid" || status=1
+done
+kill -STOP $publisher; pkill -P $publisher; kill -KILL $publisher  # with its sleep, which holds stdout
+publish_all "$@"
+exit $status

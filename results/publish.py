@@ -3,25 +3,36 @@
 For every run directory below SRC (a sweep or study dir), DST/<the run's path below SRC>/
 gets .hydra/config.yaml (and overrides.yaml), summary.json, stages.json, eval.csv,
 trial.json if any, and metrics.csv, updates.csv and curriculum.csv gzip-compressed (compare.py reads
-the .gz files as they are). Checkpoints and logs are left out. Runs without a
+the .gz files as they are). Logs are left out. Runs without a
 summary.json (still running or killed) are copied too, so a table of a study in
-progress says which jobs are unfinished; run it again to refresh.
+progress says which jobs are unfinished; run it again to refresh. Every file is
+written to a temporary file and renamed, so a publish killed midway leaves no half file.
+With --resumable, unfinished runs' checkpoints/last.pt are copied too (results.restore).
 """
 from __future__ import annotations
 
 import argparse
 import gzip
+import io
 import json
-import shutil
 import sys
 from pathlib import Path
 
 from curriculum.restart import DONE
-from curriculum.run_dir import CHECKPOINT
+from curriculum.run_dir import CHECKPOINT, write_atomic
 from results.load import run_dirs
 
 COPY = (".hydra/config.yaml", ".hydra/overrides.yaml", "summary.json", "stages.json", "eval.csv", "trial.json")
 COMPRESS = ("metrics.csv", "updates.csv", "curriculum.csv")
+
+
+def gzipped(path: Path) -> bytes:
+    """path's bytes gzip-compressed, with its name in the header and no time stamp (so the
+    same rows publish as the same bytes)."""
+    buf = io.BytesIO()
+    with gzip.GzipFile(filename=path.name, mode="wb", fileobj=buf, mtime=0) as g:
+        g.write(path.read_bytes())
+    return buf.getvalue()
 
 
 def finished(run: Path) -> bool:
@@ -40,23 +51,20 @@ def publish(src: Path, dst: Path, resumable: bool = False) -> list:
         # the checkpoint before the files: a running job's files then hold every row it counts
         checkpoint, done = out / CHECKPOINT, finished(run)
         if resumable and not done and (run / CHECKPOINT).exists():
-            checkpoint.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(run / CHECKPOINT, checkpoint)
+            write_atomic(checkpoint, (run / CHECKPOINT).read_bytes())
         elif done and checkpoint.exists():
             checkpoint.unlink()  # finished since: the checkpoint is not needed any more
             if not any(checkpoint.parent.iterdir()):
                 checkpoint.parent.rmdir()
-        for name in COPY:
+        for name in COPY:  # each file whole or not at all: a publish can be killed midway
             if (run / name).exists():
-                (out / name).parent.mkdir(parents=True, exist_ok=True)
-                shutil.copyfile(run / name, out / name)
+                write_atomic(out / name, (run / name).read_bytes())
         stale = out / "summary.json"
         if not (run / "summary.json").exists() and stale.exists():
             stale.unlink()  # the run was restarted since the last publish
         for name in COMPRESS:
             if (run / name).exists():
-                with open(run / name, "rb") as f, gzip.GzipFile(out / f"{name}.gz", "wb", mtime=0) as g:
-                    shutil.copyfileobj(f, g)
+                write_atomic(out / f"{name}.gz", gzipped(run / name))
     return runs
 
 

@@ -177,6 +177,46 @@ def test_a_study_published_resumable_mid_job_restores_elsewhere_and_continues_ro
     assert res.returncode == 0 and not list(pub.rglob("*.pt")) and not list(pub.rglob("checkpoints"))
 
 
+def test_a_run_directory_in_use_refuses_a_second_process_and_keeps_the_holders_files(tmp_path):
+    from curriculum.run_dir import claimed
+    out = tmp_path / "run"
+    single = [a for a in STUDY if a != "-m"] + [f"hydra.run.dir={out}"]
+    res = run([*single, "seed=0"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    before, config = digests(out), (out / ".hydra" / "config.yaml").read_text()
+    with claimed(out) as claim:  # this test process is the holder, as a running job is
+        claim.keep_hydra_files()
+        res = run([*single, "seed=1"])  # another config into the same directory
+        assert res.returncode == 2
+        assert res.stderr.strip().splitlines()[-1] == (
+            f"stepwise: error: {out} is being run by another process (pid {os.getpid()}); "
+            "wait for it to end, or stop it first")
+        assert "seed: 1" in (out / ".hydra" / "config.yaml").read_text()  # Hydra wrote it before the lock
+        res = run([f"resume={out}"])
+        assert res.returncode == 2 and "is being run by another process" in res.stderr
+    assert (out / ".hydra" / "config.yaml").read_text() == config  # the holder put its own back
+    assert digests(out) == before
+    res = run([*single, "seed=0"])  # released: the finished run is found and skipped
+    assert res.returncode == 0 and "already finished: skipped" in res.stdout + res.stderr
+
+
+def test_a_study_leaves_a_job_another_process_is_running_to_it_and_runs_the_rest(tmp_path):
+    from curriculum.run_dir import claimed
+    sweep = tmp_path / "study"
+    res = run([*STUDY, "seed=0", f"hydra.sweep.dir={sweep}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    held = next(sweep.glob("*seed=0*"))
+    (held / "summary.json").unlink()  # as if still running
+    metrics = (held / "metrics.csv").read_bytes()
+    with claimed(held):
+        res = run([*STUDY, "seed=0,1", f"hydra.sweep.dir={sweep}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert f"job 0 skipped: {held} is being run by another process (pid {os.getpid()})" in res.stdout + res.stderr
+    assert not (held / "summary.json").exists() and (held / "metrics.csv").read_bytes() == metrics  # left alone
+    other = sweep / held.name.replace("seed=0", "seed=1")
+    assert json.loads((other / "summary.json").read_text())["status"] == "finished"
+
+
 def test_continue_studies_runs_publishes_and_on_a_new_machine_skips_what_is_done(tmp_path):
     script = ROOT / "results" / "continue_studies.sh"
     spec = "tiny:" + ":".join(["paper_env2", *STUDY[2:], "seed=0,1"])
@@ -188,6 +228,8 @@ def test_continue_studies_runs_publishes_and_on_a_new_machine_skips_what_is_done
     summaries = [json.loads(p.read_text()) for p in pub.glob("*/summary.json")]
     assert len(summaries) == 2 and all(s["status"] == "finished" for s in summaries)
     assert not list(pub.rglob("*.pt"))
+    for job in (tmp_path / "first" / "paper_env2").glob("*seed=*"):  # two lanes, each job run once
+        assert [int(r["episode"]) for r in rows(job / "metrics.csv")] == list(range(1, 13))
     res = subprocess.run([str(script), spec], cwd=ROOT, env={**env, "RUNS": str(tmp_path / "second")},
                          capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-2000:]
