@@ -19,10 +19,17 @@ PY=${PY:-.venv/bin/python}
 RUN_PY=$(dirname "$0")/../run.py
 export MUJOCO_GL=${MUJOCO_GL:-disable}
 
-publish_all() {
+studies() {  # "<published> <experiment>", once per study though several arguments run parts of one
+    local -A seen=()
     for spec in "$@"; do
         IFS=: read -r name study _ <<< "$spec"
-        [ -d "$RUNS/$study" ] && $PY -m results.publish "$RUNS/$study" "$RESULTS/$name" --resumable
+        [ -n "${seen[$study]:-}" ] || { seen[$study]=1; echo "$name $study"; }
+    done
+}
+
+publish_all() {
+    studies "$@" | while read -r name study; do
+        [ ! -d "$RUNS/$study" ] || $PY -m results.publish "$RUNS/$study" "$RESULTS/$name" --resumable < /dev/null
     done
 }
 
@@ -34,9 +41,8 @@ lane() {
     done
 }
 
-for spec in "$@"; do
-    IFS=: read -r name study _ <<< "$spec"
-    [ -d "$RESULTS/$name" ] && $PY -m results.restore "$RESULTS/$name" "$RUNS/$study"
+studies "$@" | while read -r name study; do
+    [ ! -d "$RESULTS/$name" ] || $PY -m results.restore "$RESULTS/$name" "$RUNS/$study" < /dev/null
 done
 (while sleep "$EVERY"; do publish_all "$@"; done) &
 publisher=$!

@@ -230,10 +230,12 @@ def test_continue_studies_runs_publishes_and_on_a_new_machine_skips_what_is_done
     assert not list(pub.rglob("*.pt"))
     for job in (tmp_path / "first" / "paper_env2").glob("*seed=*"):  # two lanes, each job run once
         assert [int(r["episode"]) for r in rows(job / "metrics.csv")] == list(range(1, 13))
-    res = subprocess.run([str(script), spec], cwd=ROOT, env={**env, "RUNS": str(tmp_path / "second")},
+    # a new machine, the study given as two arguments (one per seed): restored and published once
+    halves = [spec.replace("seed=0,1", f"seed={k}") for k in (0, 1)]
+    res = subprocess.run([str(script), *halves], cwd=ROOT, env={**env, "RUNS": str(tmp_path / "second")},
                          capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-2000:]
-    assert "restored 2 runs" in res.stdout
+    assert res.stdout.count("restored 2 runs") == 1 and res.stdout.count("published 2 runs") == 1
     jobs = sorted((tmp_path / "first" / "paper_env2").glob("*seed=*"))
     assert len(jobs) == 2
     for job in jobs:
