@@ -1,4 +1,4 @@
-"""Files of a run directory: metrics.csv, eval.csv, stages.json, summary.json, checkpoints/.
+"""Files of a run directory: metrics.csv, eval.csv, stages.json, summary.json, checkpoints/, .lock.
 
 JSON files and checkpoints are written to a temporary file and renamed, so a kill
 leaves either the old or the new file, never half of one.
