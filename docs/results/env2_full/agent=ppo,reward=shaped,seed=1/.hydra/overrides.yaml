@@ -1,6 +1,6 @@
 - reward=shaped
 - agent=ppo
 - seed=1
+- +experiment=paper_env2
 - sim.nthread=1
 - progress=False
-- +experiment=paper_env2
