@@ -50,8 +50,8 @@ def claimed(run_dir: Path):
     """Hold run_dir for this process while the block runs, so a second process (another
     terminal, another lane of the same study) cannot write into it too: it gets RunDirBusy.
     The OS drops the lock when the holder dies, even of kill -9. The file stays (unlinking
-    it could let two processes each lock a different file of the same name)."""
-    run_dir.mkdir(parents=True, exist_ok=True)
+    it could let two processes each lock a different file of the same name). run_dir exists:
+    Hydra made it for the job, and resume= checked it."""
     f = open(run_dir / LOCK, "a+")
     try:
         fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
