@@ -2,7 +2,7 @@
 
 Finds every run directory under the given directories, groups runs by condition (the
 config keys that differ between them; seeds are averaged over), prints a Markdown table
-and writes results.md, results.csv and learning-curve PNGs to --out.
+and writes results.md, results.csv, results.tex (LaTeX) and learning-curve PNGs to --out.
 """
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from results import CompareError, plots, table, tasks
+from results import CompareError, latex, plots, table, tasks
 from results.load import check_same_task, find_runs, label_conditions
 
 NOTES = """\
@@ -64,6 +64,7 @@ def main(argv=None) -> int:
         base = table.add_differences(rows, args.baseline, args.bootstrap, args.permutations) if args.baseline else None
         out = Path(args.out) if args.out else Path(args.dirs[0]) / "comparison"
         text = table.write(rows, args.level, out, base, args.at_final_stage)
+        (out / "results.tex").write_text(latex.latex(rows, args.level, base, args.at_final_stage))
         if args.by_task:
             text += "\n" + tasks.write(tasks.by_task(runs, args.by_task, args.bootstrap), args.by_task, out)
         made = [] if args.no_plots else plots.write(runs, out, args.bootstrap, args.smooth)
@@ -78,7 +79,7 @@ def main(argv=None) -> int:
             print(f"{r.status}: {r.path}" + (f" ({r.reason})" if r.reason else ""))
     if args.by_task:
         made = [out / "tasks.md", out / "tasks.csv", *made]
-    print(f"wrote {out / 'results.md'}, {out / 'results.csv'}" + "".join(f", {m}" for m in made))
+    print(f"wrote {out / 'results.md'}, {out / 'results.csv'}, {out / 'results.tex'}" + "".join(f", {m}" for m in made))
     return 0
 
 

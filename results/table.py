@@ -76,7 +76,7 @@ DIFF_METRICS = (("final", "_final"), ("auc", "_auc"), ("at_final_stage", "_at_fi
 DIFF_HEADS = {"final": "Δ final success", "auc": "Δ AUC", "at_final_stage": "Δ success at final-stage {at}"}
 
 
-def _diff_metrics(rows: List[dict]):
+def diff_metrics(rows: List[dict]):
     return [(n, k) for n, k in DIFF_METRICS if all(k in r for r in rows)]
 
 
@@ -98,7 +98,7 @@ def add_differences(rows: List[dict], baseline: str, n_boot: int, n_perm: int) -
     for r in finished:
         if r is base:
             continue
-        for name, key in _diff_metrics([r, base]):
+        for name, key in diff_metrics([r, base]):
             if name == "at_final_stage" and (np.isnan(r[key]).any() or np.isnan(base[key]).any()):
                 raise CompareError(f"--at-final-stage: a run of {r['condition']!r} or {base['condition']!r} "
                                    "has fewer final-stage episodes than that; give at most the shortest final stage")
@@ -109,7 +109,7 @@ def add_differences(rows: List[dict], baseline: str, n_boot: int, n_perm: int) -
 
 
 def differences_markdown(rows: List[dict], base: dict, at: int = None) -> str:
-    names = [n for n, _ in _diff_metrics([base])]
+    names = [n for n, _ in diff_metrics([base])]
     head = ["condition", "seeds"] + [c for n in names for c in (DIFF_HEADS[n].format(at=at), "95% CI", "p")]
     lines = [f"Differences from the baseline `{base['condition']}` ({base['seeds']} seeds):", "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -173,7 +173,7 @@ def write(rows: List[dict], level: float, out: Path, base: dict = None, at: int 
     # the difference columns come once, after the rest, whichever row is first
     columns = [k for k in rows[0] if not k.startswith(("_", "diff_")) and k != "baseline"]
     if base is not None:  # the difference columns, empty for the baseline and unfinished rows
-        columns += [f"diff_{m}{s}" for m, _ in _diff_metrics([base]) for s in ("", "_ci_low", "_ci_high", "_p")]
+        columns += [f"diff_{m}{s}" for m, _ in diff_metrics([base]) for s in ("", "_ci_low", "_ci_high", "_p")]
         for r in rows:
             r.setdefault("baseline", base["condition"])
         columns.append("baseline")

@@ -153,6 +153,34 @@ def test_unfinished_and_failed_runs_get_their_own_rows(multirun, tmp_path):
     assert f"unfinished: {runs / '0'}" in res.stdout
 
 
+def test_results_tex_holds_the_finished_rows_and_differences_of_results_csv(multirun, tmp_path):
+    runs = tmp_path / "runs"
+    shutil.copytree(multirun, runs, ignore=shutil.ignore_patterns("comparison"))
+    summary = runs / "3" / "summary.json"  # a failed shaped seed: in the CSV, never in the paper's table
+    summary.write_text(summary.read_text().replace('"finished"', '"failed"'))
+    res = run([str(runs), "--no-plots", "--bootstrap", "500", "--baseline", "reward=sparse"], script="compare.py")
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "results.tex" in res.stdout
+    csv_rows = {(r["condition"], r["status"]): r for r in read_table(runs / "comparison" / "results.csv")}
+    tex = (runs / "comparison" / "results.tex").read_text()
+    assert "% left out: reward=shaped (failed, 1 seeds)" in tex
+    body = tex.split("\\midrule\n")[1].split("\\bottomrule")[0].strip().splitlines()
+    head = tex.split("\\toprule\n")[1].splitlines()[0]
+    assert len(body) == 2 and all(line.endswith(" \\\\") for line in body)
+    assert all(line.count(" & ") == head.count(" & ") == 9 for line in body)  # 10 columns each
+    cells = {line.split(" & ")[0]: line[:-3].split(" & ") for line in body}
+    shaped, sparse = csv_rows[("reward=shaped", "finished")], csv_rows[("reward=sparse", "finished")]
+    assert cells["reward=shaped"][2] == "${:.3f}$ [${:.3f}$, ${:.3f}$]".format(
+        *(float(shaped[k]) for k in ("final_success_mean", "final_success_ci_low", "final_success_ci_high")))
+    assert cells["reward=shaped"][6] == "${:+.3f}$ [${:+.3f}$, ${:+.3f}$]".format(
+        *(float(shaped[k]) for k in ("diff_final", "diff_final_ci_low", "diff_final_ci_high")))
+    assert cells["reward=shaped"][7] == f"${float(shaped['diff_final_p']):.3f}$"
+    assert cells["reward=sparse"][6] == "baseline" and cells["reward=sparse"][1] == sparse["seeds"] == "2"
+    from results.latex import escape
+    assert escape("agent.episodes_per_update=<unset> 50% & {x}") == (
+        r"agent.episodes\_per\_update=\textless{}unset\textgreater{} 50\% \& \{x\}")
+
+
 def test_compare_refuses_what_it_cannot_compare(multirun, tmp_path):
     empty = tmp_path / "empty"
     empty.mkdir()
