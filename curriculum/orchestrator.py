@@ -125,7 +125,7 @@ class Orchestrator:
                                                              *self.agent.stats_keys],
                               keep_rows=self.state["updates"])
         self.curriculum = CsvLog(self.run_dir / "curriculum.csv", CURRICULUM_COLUMNS + [
-            f"{k}_{t}" for t in self.task_names for k in ("weight", "fast", "slow")],
+            f"{k}_{t}" for t in self.task_names for k in ("weight", "fast", "slow", "success")],
             keep_rows=self.state.get("curriculum_rows", 0))
         self.log = make_logger(cfg.logger, self.run_dir, [(n, s.window) for n, s in self.stages],
                                _flat(full_config(cfg)))

@@ -12,6 +12,12 @@ A stage's `sampler` is a name or a mapping {name: <sampler>, <option>: value, ..
                      progress = |fast - slow|, and the weights become
                      epsilon / n + (1 - epsilon) progress / sum(progress) (uniform while no
                      task has progress)
+  learnability       weights where success is nearest one half (p (1 - p), the learnability
+                     score of Rutherford et al. 2024): every `every` own-task episodes each
+                     played task's mean success is folded into a moving average p (p += rate
+                     (m - p), starting at the first m), and the weights become
+                     epsilon / n + (1 - epsilon) p (1 - p) / sum(p (1 - p)) (a task not yet
+                     played scores 0; uniform while no task scores)
 
 A new sampler is one class here (and a yaml that names it). `observe` returns True when the
 weights were recomputed (the orchestrator then writes a curriculum.csv row).
@@ -76,21 +82,24 @@ class Mixture(Sampler):
     pass
 
 
-@sampler("learning_progress")
-class LearningProgress(Sampler):
-    options = {"every": (200, lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 1, "an integer >= 1"),
-               "fast_rate": (0.25, _rate, "a number in (0, 1]"),
-               "slow_rate": (0.05, _rate, "a number in (0, 1]"),
-               "epsilon": (0.2, lambda v: _rate(v) or v == 0, "a number in [0, 1]")}
+EVERY = (200, lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 1, "an integer >= 1")
+EPSILON = (0.2, lambda v: _rate(v) or v == 0, "a number in [0, 1]")
+
+
+class Adaptive(Sampler):
+    """Weights from a score per task, recomputed every `every` own-task episodes from each task's
+    mean success m since the last time (tasks not played then get m = nan), mixed with a
+    uniform floor: epsilon / n + (1 - epsilon) score / sum(score), uniform while no task scores."""
 
     def __init__(self, tasks, weights, **options):
         super().__init__(tasks, weights, **options)
         n = len(tasks)
-        self.weights = np.full(n, 1.0 / n)  # uniform until progress is measured
-        self.fast, self.slow = np.zeros(n), np.zeros(n)
-        self.seen = np.zeros(n, bool)
+        self.weights = np.full(n, 1.0 / n)  # uniform until a task scores
         self.sums, self.counts = np.zeros(n), np.zeros(n, int)
         self.since = 0
+
+    def score(self, m: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
 
     def observe(self, task, success):
         self.sums[task] += success
@@ -99,19 +108,41 @@ class LearningProgress(Sampler):
         if self.since < self.every:
             return False
         played = self.counts > 0
-        m = np.where(played, self.sums / np.maximum(self.counts, 1), 0.0)
+        score = self.score(np.where(played, self.sums / np.maximum(self.counts, 1), np.nan))
+        n = len(self.tasks)
+        share = score / score.sum() if score.sum() > 0 else np.full(n, 1.0 / n)
+        self.weights = self.epsilon / n + (1.0 - self.epsilon) * share
+        self.sums[:], self.counts[:], self.since = 0.0, 0, 0
+        return True
+
+    def state_dict(self):
+        return {"weights": self.weights.tolist(), "sums": self.sums.tolist(), "counts": self.counts.tolist(),
+                "since": self.since}
+
+    def load_state_dict(self, state):
+        self.weights, self.sums = np.asarray(state["weights"], float), np.asarray(state["sums"], float)
+        self.counts, self.since = np.asarray(state["counts"], int), state["since"]
+
+
+@sampler("learning_progress")
+class LearningProgress(Adaptive):
+    options = {"every": EVERY, "fast_rate": (0.25, _rate, "a number in (0, 1]"),
+               "slow_rate": (0.05, _rate, "a number in (0, 1]"), "epsilon": EPSILON}
+
+    def __init__(self, tasks, weights, **options):
+        super().__init__(tasks, weights, **options)
+        self.fast, self.slow = np.zeros(len(tasks)), np.zeros(len(tasks))
+        self.seen = np.zeros(len(tasks), bool)
+
+    def score(self, m):
+        played = ~np.isnan(m)
         first = played & ~self.seen
         self.fast[first] = self.slow[first] = m[first]
         later = played & self.seen
         self.fast[later] += self.fast_rate * (m[later] - self.fast[later])
         self.slow[later] += self.slow_rate * (m[later] - self.slow[later])
         self.seen |= played
-        progress = np.abs(self.fast - self.slow)
-        n = len(self.tasks)
-        share = progress / progress.sum() if progress.sum() > 0 else np.full(n, 1.0 / n)
-        self.weights = self.epsilon / n + (1.0 - self.epsilon) * share
-        self.sums[:], self.counts[:], self.since = 0.0, 0, 0
-        return True
+        return np.abs(self.fast - self.slow)
 
     def columns(self):
         out = super().columns()
@@ -120,15 +151,43 @@ class LearningProgress(Sampler):
         return out
 
     def state_dict(self):
-        return {"weights": self.weights.tolist(), "fast": self.fast.tolist(), "slow": self.slow.tolist(),
-                "seen": self.seen.tolist(), "sums": self.sums.tolist(), "counts": self.counts.tolist(),
-                "since": self.since}
+        return {**super().state_dict(), "fast": self.fast.tolist(), "slow": self.slow.tolist(),
+                "seen": self.seen.tolist()}
 
     def load_state_dict(self, state):
-        for key in ("weights", "fast", "slow", "sums"):
-            setattr(self, key, np.asarray(state[key], float))
-        self.seen, self.counts = np.asarray(state["seen"], bool), np.asarray(state["counts"], int)
-        self.since = state["since"]
+        super().load_state_dict(state)
+        self.fast, self.slow = np.asarray(state["fast"], float), np.asarray(state["slow"], float)
+        self.seen = np.asarray(state["seen"], bool)
+
+
+@sampler("learnability")
+class Learnability(Adaptive):
+    options = {"every": EVERY, "rate": (0.25, _rate, "a number in (0, 1]"), "epsilon": EPSILON}
+
+    def __init__(self, tasks, weights, **options):
+        super().__init__(tasks, weights, **options)
+        self.success = np.full(len(tasks), np.nan)  # moving average of each task's success
+
+    def score(self, m):
+        played = ~np.isnan(m)
+        first = played & np.isnan(self.success)
+        self.success[first] = m[first]
+        later = played & ~first
+        self.success[later] += self.rate * (m[later] - self.success[later])
+        p = np.nan_to_num(self.success, nan=0.0)  # never played yet: no score until it is
+        return p * (1.0 - p)
+
+    def columns(self):
+        out = super().columns()
+        out.update({f"success_{t}": float(p) for t, p in zip(self.tasks, self.success)})
+        return out
+
+    def state_dict(self):
+        return {**super().state_dict(), "success": self.success.tolist()}
+
+    def load_state_dict(self, state):
+        super().load_state_dict(state)
+        self.success = np.asarray(state["success"], float)
 
 
 def sampler_options(spec, where: str):

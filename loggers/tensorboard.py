@@ -7,11 +7,13 @@ Tags (x axis in brackets):
   perf/env_steps_per_s (every `steps_per_s_every` episodes)  [episode]
   eval/success_rate, eval/mean_return  [episode];  eval/success_rate_final_stage  [final-stage episode]
   agent/<stat> for every column of updates.csv  [update number]
-  curriculum/weight_<task> (and fast_/slow_ of learning_progress) per curriculum.csv row  [episode]
+  curriculum/weight_<task> (and fast_/slow_ of learning_progress, success_ of learnability)
+      per curriculum.csv row  [episode]
   hparams: the run's config with the final objective (at the end)
 """
 from __future__ import annotations
 
+import math
 import shutil
 from collections import deque
 from pathlib import Path
@@ -75,7 +77,9 @@ class TensorBoardLogger(Logger):
 
     def curriculum(self, row: Dict) -> None:
         for key, value in row.items():
-            if key.startswith(("weight_", "fast_", "slow_")) and value not in ("", None):
+            # a learnability average is nan until its task is played: no point then
+            if key.startswith(("weight_", "fast_", "slow_", "success_")) and value not in ("", None) \
+                    and not math.isnan(float(value)):
                 self.writer.add_scalar(f"curriculum/{key}", float(value), int(row["episode"]))
 
     def rebuild(self, metrics, evals, updates, curriculum=()) -> None:

@@ -11,6 +11,7 @@ matplotlib.use("Agg")  # files only, no screen
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from curriculum.samplers import SAMPLERS, Adaptive  # noqa: E402
 from results.load import Run, read_csv  # noqa: E402
 from results.stats import bootstrap_ci  # noqa: E402
 
@@ -119,13 +120,16 @@ def _reward_plot(groups, path: Path, window: int) -> bool:
     return True
 
 
+ADAPTIVE = [name for name, cls in SAMPLERS.items() if issubclass(cls, Adaptive)]  # weights that move
+
+
 def _weights_plot(groups, path: Path) -> bool:
-    """Per condition whose weights moved (curriculum.csv, learning_progress), one seed's task
-    weights against training episodes: the seed with the lowest number."""
+    """Per condition whose weights moved (curriculum.csv, an adaptive sampler: learning_progress,
+    learnability), one seed's task weights against training episodes: the seed with the lowest number."""
     moving = {}
     for name, members in groups.items():
         r = min(members, key=lambda m: int(m.config.get("seed", 0)))
-        table = [row for row in read_csv(r.path / "curriculum.csv") if row.get("sampler") == "learning_progress"]
+        table = [row for row in read_csv(r.path / "curriculum.csv") if row.get("sampler") in ADAPTIVE]
         if len(table) > 1:
             moving[name] = (r, table)
     if not moving:

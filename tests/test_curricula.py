@@ -75,6 +75,33 @@ def test_learning_progress_weights_follow_the_moving_averages_by_hand_and_keep_t
     assert again.probabilities().tolist() == only.probabilities().tolist()
 
 
+def test_learnability_weights_follow_p_one_minus_p_of_the_moving_average_by_hand():
+    from curriculum.samplers import Learnability
+    lb = Learnability(["a", "b", "c"], [1, 1, 1], every=4, rate=0.5, epsilon=0.3)
+    assert lb.probabilities().tolist() == pytest.approx([1 / 3] * 3)
+    # first window: a 2/2 (p 1, score 0), b 1/2 (p 0.5, score 0.25), c unplayed (score 0)
+    assert [lb.observe(t, s) for t, s in [(0, 1), (1, 1), (0, 1), (1, 0)]] == [False, False, False, True]
+    assert lb.success[:2].tolist() == [1.0, 0.5] and np.isnan(lb.success[2])
+    assert np.allclose(lb.probabilities(), [0.1, 0.1 + 0.7, 0.1])
+    # second window: a 0/1 -> p 1 + 0.5 (0 - 1) = 0.5; b 1/1 -> 0.75; c 1/2 -> its first value, 0.5
+    for t, s in [(0, 0), (1, 1), (2, 1), (2, 0)]:
+        lb.observe(t, s)
+    assert np.allclose(lb.success, [0.5, 0.75, 0.5])
+    score = np.array([0.25, 0.75 * 0.25, 0.25])
+    assert np.allclose(lb.probabilities(), 0.1 + 0.7 * score / score.sum())
+    assert lb.columns()["success_b"] == pytest.approx(0.75)
+    # every task mastered: no score anywhere, uniform
+    done = Learnability(["a", "b"], [1, 1], every=2, rate=1.0, epsilon=0.0)
+    for t in (0, 1):
+        done.observe(t, 1)
+    assert done.probabilities().tolist() == [0.5, 0.5]
+    again = Learnability(["a", "b", "c"], [1, 1, 1], every=4, rate=0.5, epsilon=0.3)
+    again.load_state_dict(lb.state_dict())
+    assert again.probabilities().tolist() == lb.probabilities().tolist()
+    assert [again.observe(0, 1) for _ in range(4)] == [lb.observe(0, 1) for _ in range(4)]
+    assert again.probabilities().tolist() == lb.probabilities().tolist()
+
+
 # Env 1 with the ball placed around the goal line, so a 1 s episode succeeds often but not
 # always and the weights have success to follow
 LP = ["curriculum=learning_progress", "curriculum.stages.learning_progress.episodes=120",
@@ -191,7 +218,8 @@ def test_a_mixed_batch_matches_mixed_composer_environments():
     (["curriculum=mixture", "curriculum.stages.mixture.tasks.one_defender.weight=-1"],
      "curriculum.stages.mixture.tasks.one_defender.weight=-1: must be a number >= 0"),
     (["curriculum=mixture", "curriculum.stages.mixture.sampler=greedy"],
-     "curriculum.stages.mixture.sampler='greedy': unknown sampler; allowed: fixed, mixture, learning_progress"),
+     "curriculum.stages.mixture.sampler='greedy': unknown sampler; allowed: fixed, mixture, learning_progress, "
+     "learnability"),
     (["curriculum=learning_progress", "+curriculum.stages.learning_progress.sampler.speed=2"],
      "curriculum.stages.learning_progress.sampler.speed: not an option of sampler 'learning_progress'; "
      "its options: name, every, fast_rate, slow_rate, epsilon"),
