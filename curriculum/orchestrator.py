@@ -23,7 +23,7 @@ from curriculum.experiment import ExperimentConfig
 from curriculum.promotion import Promotion
 from curriculum.restart import digest, full_config
 from curriculum.run_dir import CsvLog, RunDirError, read_rows, save_checkpoint, write_json
-from curriculum.samplers import SAMPLERS
+from curriculum.samplers import SAMPLERS, column_kinds
 from curriculum.stages import scaled_stages, stage_sampler, stage_tasks
 from envs import layout, make_vec_env
 from envs.config import model_config
@@ -125,7 +125,7 @@ class Orchestrator:
                                                              *self.agent.stats_keys],
                               keep_rows=self.state["updates"])
         self.curriculum = CsvLog(self.run_dir / "curriculum.csv", CURRICULUM_COLUMNS + [
-            f"{k}_{t}" for t in self.task_names for k in ("weight", "fast", "slow", "success")],
+            f"{k}_{t}" for t in self.task_names for k in column_kinds()],
             keep_rows=self.state.get("curriculum_rows", 0))
         self.log = make_logger(cfg.logger, self.run_dir, [(n, s.window) for n, s in self.stages],
                                _flat(full_config(cfg)))

@@ -19,7 +19,8 @@ A stage's `sampler` is a name or a mapping {name: <sampler>, <option>: value, ..
                      epsilon / n + (1 - epsilon) p (1 - p) / sum(p (1 - p)) (a task not yet
                      played scores 0; uniform while no task scores)
 
-A new sampler is one class here (and a yaml that names it). `observe` returns True when the
+A new sampler is one class here (and a yaml that names it); its `kinds` name the per-task
+columns it adds to curriculum.csv (and TensorBoard). `observe` returns True when the
 weights were recomputed (the orchestrator then writes a curriculum.csv row).
 """
 from __future__ import annotations
@@ -48,6 +49,7 @@ def _rate(v) -> bool:
 class Sampler:
     name = ""
     options: Dict[str, tuple] = {}  # option -> (default, test of a value, what is allowed)
+    kinds = ("weight",)  # the <kind>_<task> columns `columns` gives
 
     def __init__(self, tasks: List[str], weights: List[float], **options):
         self.tasks = tasks
@@ -128,6 +130,7 @@ class Adaptive(Sampler):
 class LearningProgress(Adaptive):
     options = {"every": EVERY, "fast_rate": (0.25, _rate, "a number in (0, 1]"),
                "slow_rate": (0.05, _rate, "a number in (0, 1]"), "epsilon": EPSILON}
+    kinds = ("weight", "fast", "slow")
 
     def __init__(self, tasks, weights, **options):
         super().__init__(tasks, weights, **options)
@@ -163,6 +166,7 @@ class LearningProgress(Adaptive):
 @sampler("learnability")
 class Learnability(Adaptive):
     options = {"every": EVERY, "rate": (0.25, _rate, "a number in (0, 1]"), "epsilon": EPSILON}
+    kinds = ("weight", "success")
 
     def __init__(self, tasks, weights, **options):
         super().__init__(tasks, weights, **options)
@@ -188,6 +192,11 @@ class Learnability(Adaptive):
     def load_state_dict(self, state):
         super().load_state_dict(state)
         self.success = np.asarray(state["success"], float)
+
+
+def column_kinds() -> list:
+    """Every sampler's column kinds, in registration order: curriculum.csv's per-task columns."""
+    return list(dict.fromkeys(k for cls in SAMPLERS.values() for k in cls.kinds))
 
 
 def sampler_options(spec, where: str):

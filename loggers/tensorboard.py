@@ -19,6 +19,7 @@ from collections import deque
 from pathlib import Path
 from typing import Dict, List
 
+from curriculum.samplers import column_kinds
 from loggers.base import Logger, LoggerConfig, register
 
 EPISODE_TAGS = {"success": "train/success", "return": "train/return", "shaping": "train/shaping",
@@ -76,10 +77,10 @@ class TensorBoardLogger(Logger):
                 self.writer.add_scalar(f"agent/{key}", float(value), step)
 
     def curriculum(self, row: Dict) -> None:
+        per_task = tuple(f"{k}_" for k in column_kinds())
         for key, value in row.items():
             # a learnability average is nan until its task is played: no point then
-            if key.startswith(("weight_", "fast_", "slow_", "success_")) and value not in ("", None) \
-                    and not math.isnan(float(value)):
+            if key.startswith(per_task) and value not in ("", None) and not math.isnan(float(value)):
                 self.writer.add_scalar(f"curriculum/{key}", float(value), int(row["episode"]))
 
     def rebuild(self, metrics, evals, updates, curriculum=()) -> None:

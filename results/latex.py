@@ -16,7 +16,7 @@ def escape(text: str) -> str:
 
 
 def _num(v: float, signed: bool = False) -> str:
-    """A number in math mode, so a minus is a minus; never for inf, '--' for nan."""
+    """A number in math mode, so a minus is a minus; 'never' for inf, '--' for nan."""
     if math.isinf(v):
         return "never"
     if math.isnan(v):
