@@ -17,12 +17,11 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "disable")
 
 import hydra  # noqa: E402
-from hydra.core.config_store import ConfigStore  # noqa: E402
 from hydra.core.hydra_config import HydraConfig  # noqa: E402
 from hydra.types import RunMode  # noqa: E402
 from omegaconf import OmegaConf  # noqa: E402
 
-from curriculum.experiment import ExperimentConfig, saved_config, validate  # noqa: E402
+from curriculum.experiment import ExperimentConfig, register_schema, saved_config, validate  # noqa: E402
 from curriculum.orchestrator import Orchestrator, TrainingError  # noqa: E402
 from curriculum.rerun import prepare, rerun_config  # noqa: E402
 from curriculum.restart import previous  # noqa: E402
@@ -30,7 +29,7 @@ from curriculum.run_dir import RunDirBusy, RunDirError, claimed, load_checkpoint
 from curriculum.stages import check_stage_keys  # noqa: E402
 from config_error import ConfigError  # noqa: E402
 
-ConfigStore.instance().store(name="stepwise_schema", node=ExperimentConfig)
+register_schema()
 log = logging.getLogger("stepwise")
 
 

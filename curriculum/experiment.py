@@ -65,6 +65,13 @@ class ExperimentConfig:
     resume: Optional[str] = None  # a run directory to continue (see README)
 
 
+def register_schema() -> None:
+    """conf/config.yaml's defaults start from this schema (stepwise_schema), so Hydra needs it
+    registered before it composes: run.py at import, results/status.py before composing."""
+    from hydra.core.config_store import ConfigStore
+    ConfigStore.instance().store(name="stepwise_schema", node=ExperimentConfig)
+
+
 def validate(cfg: ExperimentConfig) -> ExperimentConfig:
     validate_env(cfg.env)
     validate_sim(cfg.sim)

@@ -24,7 +24,7 @@ from curriculum.promotion import Promotion
 from curriculum.restart import digest, full_config
 from curriculum.run_dir import CsvLog, RunDirError, read_rows, save_checkpoint, write_json
 from curriculum.samplers import SAMPLERS, column_kinds
-from curriculum.stages import scaled_stages, stage_sampler, stage_tasks
+from curriculum.stages import planned_episodes, scaled_stages, stage_sampler, stage_tasks
 from envs import layout, make_vec_env
 from envs.config import model_config
 from loggers import make_logger
@@ -132,7 +132,7 @@ class Orchestrator:
         if checkpoint is not None:  # the view again from the rows the checkpoint kept
             self.log.rebuild(*(read_rows(self.run_dir / f)
                                for f in ("metrics.csv", "eval.csv", "updates.csv", "curriculum.csv")))
-        self.planned = sum(s.episodes if s.episodes is not None else s.max_episodes for _, s in self.stages)
+        self.planned = planned_episodes(cfg.curriculum)
         self.progress = Progress(cfg.progress, self.planned, self.state["episodes"])
 
     # --- the run ------------------------------------------------------------------

@@ -58,6 +58,11 @@ def scaled_stages(cfg: CurriculumConfig):
             for name, s in cfg.stages.items()]
 
 
+def planned_episodes(cfg: CurriculumConfig) -> int:
+    """Episodes the curriculum runs at most: a stage ended by a threshold may end sooner."""
+    return sum(s.episodes if s.episodes is not None else s.max_episodes for _, s in scaled_stages(cfg))
+
+
 def apply_overrides(base, overrides: Dict[str, Any], where: str):
     """A copy of dataclass `base` with nested `overrides`; unknown keys are errors."""
     changes = {}

@@ -5,6 +5,7 @@ import hashlib
 import json
 import os
 import signal
+import statistics
 import subprocess
 import sys
 import time
@@ -88,7 +89,38 @@ STUDY = ["-m", "+experiment=paper_env2", "agent=reinforce", "reward=sparse", "en
          "agent.episodes_per_update=2", "progress=false", "sim.nthread=1"]
 
 
-def test_a_killed_study_run_again_skips_finished_jobs_resumes_the_killed_one_and_runs_the_rest(tmp_path):
+def status_rows(sweep: Path):
+    """results.status on the study: its table's rows by seed, and its last line."""
+    res = run(["results.status", *STUDY[1:], "seed=0,1,2", f"hydra.sweep.dir={sweep}"], script="-m")
+    assert res.returncode == 0, res.stderr[-2000:]
+    lines = res.stdout.strip().splitlines()
+    body = [line for line in lines if line.startswith("| ")][2:]  # after the header and its rule
+    cells = [[c.strip() for c in line.strip("|").split("|")] for line in body]
+    return {int(c[0].split("seed=")[1].split(",")[0]): c[1:] for c in cells}, lines[-1]
+
+
+def check_status(sweep: Path, killed: Path) -> None:
+    """A finished, a killed (its checkpoint mid-job) and a not yet started job, as status sees them."""
+    from curriculum.run_dir import claimed
+    kept = torch.load(killed / "checkpoints" / "last.pt", weights_only=False)["progress"]["episodes"]
+    played = int(rows(killed / "metrics.csv")[-1]["episode"])
+    assert 0 < kept <= played < 12
+    jobs, last = status_rows(sweep)
+    assert sorted(jobs) == [0, 1, 2]
+    # state, episodes, restart from, planned, last eval, pace, hours left
+    assert jobs[0][:4] == ["finished", "12", "12", "12"] and jobs[0][6] == "-"
+    assert jobs[1][:4] == ["stopped", str(played), str(kept), "12"] and float(jobs[1][5]) > 0
+    assert float(jobs[1][4]) == float(rows(killed / "eval.csv")[-1]["success_rate"])
+    assert jobs[2][:5] == ["not started", "0", "0", "12", "-"]
+    pace = statistics.median([float(jobs[0][5]), float(jobs[1][5])])  # the other seeds' (one condition)
+    assert float(jobs[2][6]) == pytest.approx(12 / pace / 60, rel=0.02)
+    assert last.startswith(f"3 jobs: 1 finished, 1 stopped, 1 not started; {12 - kept + 12} episodes left, about")
+    with claimed(killed):  # this test process holds it, as a running job does
+        jobs, last = status_rows(sweep)
+    assert jobs[1][0] == f"running (pid {os.getpid()})" and "1 running" in last
+
+
+def test_a_killed_study_run_again_skips_finished_jobs_resumes_the_killed_one_and_runs_the_rest_and_status_says_so(tmp_path):
     sweep = tmp_path / "study"
     cmd = [sys.executable, "run.py", *STUDY, "seed=0,1,2", f"hydra.sweep.dir={sweep}"]
     proc = subprocess.Popen(cmd, cwd=ROOT, env={**os.environ, "MUJOCO_GL": "disable"},
@@ -112,6 +144,7 @@ def test_a_killed_study_run_again_skips_finished_jobs_resumes_the_killed_one_and
     before = digests(first)
     assert not list(sweep.glob("*seed=2*/summary.json"))
     assert len(rows(killed_job / "metrics.csv")) < 12
+    check_status(sweep, killed_job)
 
     # the same study again, now with the joblib launcher: both launchers continue a study
     res = run([*STUDY, "seed=0,1,2", f"hydra.sweep.dir={sweep}", "hydra/launcher=joblib",

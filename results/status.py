@@ -1,0 +1,224 @@
+"""Where a study stands: every job its sweep would run, with how far it got and how long the rest takes.
+
+    python -m results.status +experiment=paper_env3 agent=ppo        # the jobs `run.py -m` runs
+    python -m results.status +experiment=paper_env3 hydra.sweep.dir=docs/results/env3_full
+
+It takes the overrides `python run.py -m` takes and lists the same jobs (Hydra's basic sweeper:
+comma lists and range()), each with its run directory's state: finished (or pruned, failed),
+running (the pid holding its lock), stopped (its checkpoint's episode: the rows after it are
+replayed on resume) or not started. A job's pace is its episodes per minute of its own wall time
+over its last 1000 episodes; a job without rows is given the median pace of its condition's
+other seeds, or of the whole study's jobs if none has rows. Nothing is
+written and no lock is taken, so it is safe beside a running study.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import List, Optional
+
+ROOT = Path(__file__).resolve().parent.parent
+PACE_WINDOW = 1000  # episodes the pace is measured over
+
+
+@dataclass
+class Job:
+    name: str  # the run directory's name (hydra.job.override_dirname)
+    path: Path
+    planned: int  # episodes the curriculum runs at most (threshold stages may end sooner)
+    state: str = "not started"
+    episodes: int = 0  # rows in metrics.csv
+    resume_from: int = 0  # episodes a restart keeps (the checkpoint's; all of them when finished)
+    last_eval: Optional[float] = None
+    pace: Optional[float] = None  # episodes per minute of the job's own wall time
+
+    @property
+    def left(self) -> int:
+        return 0 if self.state in ("finished", "pruned", "failed") else self.planned - self.resume_from
+
+
+def sweep_jobs(overrides: List[str]) -> List[List[str]]:
+    """Each job's overrides, in the order Hydra's basic sweeper launches them: the study's
+    sweeper params, then the command line's overrides (a key given twice keeps the last)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    parse = OverridesParser.create().parse_overrides
+    try:
+        given = parse(list(overrides))
+    except Exception as e:  # hydra's OverrideParseException, with a caret under the bad character
+        raise StatusError(" ".join(str(e).split())) from None
+    cfg = compose([o.input_line for o in given if not o.is_sweep_override()])  # for the study's params
+    if "BasicSweeper" not in str(cfg.hydra.sweeper.get("_target_", "")):
+        raise StatusError(f"hydra.sweeper is {cfg.hydra.sweeper.get('_target_')}: status lists the "
+                          "jobs of a grid (the basic sweeper); an Optuna sweep's trials are in its storage")
+    params = [f"{k}={v}" for k, v in (cfg.hydra.sweeper.params or {}).items()]
+    choices = {}
+    for o in parse(params) + given:
+        key = o.get_key_element()
+        values = list(o.sweep_string_iterator()) if o.is_sweep_override() else [o.get_value_element_as_str()]
+        choices[key] = [f"{key}={v}" for v in values]
+    jobs = [[]]
+    for options in choices.values():
+        jobs = [job + [o] for job in jobs for o in options]
+    return jobs
+
+
+class StatusError(ValueError):
+    """The overrides do not name a study: the message says what is wrong."""
+
+
+def compose(overrides: List[str]):
+    """The config `python run.py` would compose from overrides (inside configs())."""
+    from hydra import compose as hydra_compose
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+    try:
+        return hydra_compose(config_name="config", overrides=list(overrides), return_hydra_config=True)
+    except (HydraException, OmegaConfBaseException) as e:
+        # Hydra's message: a line, then "Available options in 'group':" and one option a line
+        text = str(e).split("Config search path")[0]
+        head, _, options = text.partition("Available options")
+        options = [o.strip() for o in options.splitlines()[1:] if o.strip()]
+        raise StatusError(" ".join(head.split()) + (f"; allowed: {', '.join(options)}" if options else "")) from None
+
+
+def configs():
+    """Hydra's config search path set to conf/, for compose()."""
+    from hydra import initialize_config_dir
+
+    from curriculum.experiment import register_schema
+    register_schema()
+    return initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3")
+
+
+def job_of(overrides: List[str]) -> Job:
+    """A job's run directory and planned episodes, from its composed config (or, once the run
+    exists, the config it saved, which a later change of defaults does not alter)."""
+    from omegaconf import OmegaConf
+
+    from curriculum.experiment import ExperimentConfig, saved_config
+    from curriculum.stages import planned_episodes
+    cfg = compose(overrides)
+    path = Path(cfg.hydra.sweep.dir) / cfg.hydra.sweep.subdir
+    if (path / ".hydra" / "config.yaml").exists():
+        exp = saved_config(path, f"status: {path}")
+    else:
+        node = OmegaConf.merge(OmegaConf.structured(ExperimentConfig), {k: v for k, v in cfg.items() if k != "hydra"})
+        exp = OmegaConf.to_object(node)
+    return Job(name=path.name, path=path, planned=planned_episodes(exp.curriculum))
+
+
+def read_state(job: Job) -> Job:
+    """job with what its run directory holds (read only)."""
+    from results.load import read_csv
+    summary = job.path / "summary.json"
+    rows = read_csv(job.path / "metrics.csv")
+    rows = [r for r in rows if isinstance(r.get("episode"), float) and isinstance(r.get("wall_seconds"), float)]
+    job.episodes = int(rows[-1]["episode"]) if rows else 0
+    evals = [r for r in read_csv(job.path / "eval.csv") if isinstance(r.get("success_rate"), float)]
+    job.last_eval = evals[-1]["success_rate"] if evals else None
+    recent = rows[-PACE_WINDOW:]
+    if len(recent) > 1 and recent[-1]["wall_seconds"] > recent[0]["wall_seconds"]:
+        job.pace = 60 * (recent[-1]["episode"] - recent[0]["episode"]) / (recent[-1]["wall_seconds"] - recent[0]["wall_seconds"])
+    if summary.exists():
+        job.state = json.loads(summary.read_text()).get("status", "finished")
+        job.resume_from = job.episodes
+        return job
+    job.resume_from = checkpoint_episodes(job.path)
+    pid = holder(job.path)
+    if pid is not None:
+        job.state = f"running (pid {pid})"
+    elif rows or job.resume_from:
+        job.state = "stopped"
+    return job
+
+
+def checkpoint_episodes(run_dir: Path) -> int:
+    from curriculum.run_dir import CHECKPOINT
+    path = run_dir / CHECKPOINT
+    if not path.exists():
+        return 0
+    import torch
+    try:
+        return int(torch.load(path, weights_only=False, map_location="cpu")["progress"]["episodes"])
+    except Exception:  # half written by a job that is running: its metrics say how far it got
+        return 0
+
+
+def holder(run_dir: Path) -> Optional[int]:
+    """The pid in run_dir's lock file if that process is alive on this machine. The lock itself is
+    not tried: holding it for an instant could make a lane that starts the job then skip it."""
+    from curriculum.run_dir import LOCK
+    try:
+        pid = int((run_dir / LOCK).read_text().split()[0])
+        os.kill(pid, 0)
+    except (OSError, ValueError, IndexError):
+        return None
+    cmdline = Path(f"/proc/{pid}/cmdline")
+    return pid if not cmdline.exists() or b"python" in cmdline.read_bytes() else None
+
+
+def condition(job: Job) -> str:
+    return ",".join(kv for kv in job.name.split(",") if not kv.startswith("seed="))
+
+
+def table(jobs: List[Job], lanes: int) -> str:
+    paces = [j.pace for j in jobs if j.pace]
+    typical = statistics.median(paces) if paces else None
+    by_condition = {}
+    for j in jobs:
+        if j.pace:
+            by_condition.setdefault(condition(j), []).append(j.pace)
+    lines = ["| job | state | episodes | restart from | planned | last eval | pace (ep/min) | left (h) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    hours = 0.0
+    for j in jobs:
+        pace = j.pace or statistics.median(by_condition.get(condition(j), [typical or 0])) or None
+        h = j.left / pace / 60 if j.left and pace else 0.0
+        hours += h
+        lines.append(f"| {j.name} | {j.state} | {j.episodes} | {j.resume_from} | {j.planned} | "
+                     f"{'-' if j.last_eval is None else f'{j.last_eval:.3f}'} | "
+                     f"{'-' if not j.pace else f'{j.pace:.1f}'} | {f'{h:.3g}' if j.left and pace else '-'} |")
+    counts = {}
+    for j in jobs:
+        key = "running" if j.state.startswith("running") else j.state
+        counts[key] = counts.get(key, 0) + 1
+    left = sum(j.left for j in jobs)
+    summary = f"{len(jobs)} jobs: " + ", ".join(f"{n} {s}" for s, n in counts.items())
+    summary += f"; {left} episodes left"
+    if left and typical:
+        summary += f", about {hours:.1f} h of one core ({hours / lanes:.1f} h on {lanes} lanes)"
+    elif left:
+        summary += " (no pace yet: no job has rows)"
+    return "\n".join(lines + ["", summary])
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m results.status", description=__doc__.splitlines()[0])
+    p.add_argument("overrides", nargs="+", help="what `python run.py -m` is given, e.g. +experiment=paper_env3")
+    p.add_argument("--lanes", type=int, default=2, help="jobs run at a time, for the wall-time estimate (default 2)")
+    args = p.parse_args(argv)
+    if args.lanes < 1:
+        print(f"status: error: --lanes {args.lanes}: must be at least 1", file=sys.stderr)
+        return 2
+    os.environ.setdefault("MUJOCO_GL", "disable")
+    from config_error import ConfigError
+    from curriculum.run_dir import RunDirError
+    try:
+        with configs():
+            jobs = [read_state(job_of(o)) for o in sweep_jobs(args.overrides)]
+    except (StatusError, ConfigError, RunDirError) as e:
+        print(f"status: error: {e}", file=sys.stderr)
+        return 2
+    sweep = jobs[0].path.parent
+    print(f"{sweep}\n" if sweep.is_dir() else f"{sweep}: no such directory yet, so no job has started\n")
+    print(table(jobs, args.lanes))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
