@@ -42,6 +42,10 @@ class Job:
         return 0 if self.state in ("finished", "pruned", "failed") else self.planned - self.resume_from
 
 
+class StatusError(ValueError):
+    """The overrides do not name a study: the message says what is wrong."""
+
+
 def sweep_jobs(overrides: List[str]) -> List[List[str]]:
     """Each job's overrides, in the order Hydra's basic sweeper launches them: the study's
     sweeper params, then the command line's overrides (a key given twice keeps the last)."""
@@ -65,10 +69,6 @@ def sweep_jobs(overrides: List[str]) -> List[List[str]]:
     for options in choices.values():
         jobs = [job + [o] for job in jobs for o in options]
     return jobs
-
-
-class StatusError(ValueError):
-    """The overrides do not name a study: the message says what is wrong."""
 
 
 def compose(overrides: List[str]):
