@@ -39,7 +39,10 @@ class Job:
 
     @property
     def left(self) -> int:
-        return 0 if self.state in ("finished", "pruned", "failed") else self.planned - self.resume_from
+        if self.state in ("finished", "pruned", "failed"):
+            return 0
+        # a running job goes on from where it is; a stopped one from its checkpoint
+        return self.planned - (self.episodes if self.state.startswith("running") else self.resume_from)
 
 
 class StatusError(ValueError):

@@ -117,7 +117,8 @@ def check_status(sweep: Path, killed: Path) -> None:
     assert last.startswith(f"3 jobs: 1 finished, 1 stopped, 1 not started; {12 - kept + 12} episodes left, about")
     with claimed(killed):  # this test process holds it, as a running job does
         jobs, last = status_rows(sweep)
-    assert jobs[1][0] == f"running (pid {os.getpid()})" and "1 running" in last
+    assert jobs[1][0] == f"running (pid {os.getpid()})"  # and it goes on from where it is
+    assert f"1 running, 1 not started; {12 - played + 12} episodes left" in last
 
 
 def test_a_killed_study_run_again_skips_finished_jobs_resumes_the_killed_one_and_runs_the_rest_and_status_says_so(tmp_path):
