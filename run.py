@@ -23,7 +23,7 @@ from omegaconf import OmegaConf  # noqa: E402
 
 from curriculum.experiment import ExperimentConfig, register_schema, saved_config, validate  # noqa: E402
 from curriculum.orchestrator import Orchestrator, TrainingError  # noqa: E402
-from curriculum.rerun import prepare, rerun_config  # noqa: E402
+from curriculum.rerun import check_unused, prepare, rerun_config  # noqa: E402
 from curriculum.restart import previous  # noqa: E402
 from curriculum.run_dir import RunDirBusy, RunDirError, claimed, load_checkpoint  # noqa: E402
 from curriculum.stages import check_stage_keys  # noqa: E402
@@ -57,9 +57,12 @@ def resume_run(run_dir: str) -> float:
 def rerun(source: str, overrides) -> float:
     cfg, out = rerun_config(source, overrides)
     validate(cfg)
-    prepare(cfg, out, source, overrides)
-    print(f"stepwise: rerunning {source} into {out}", file=sys.stderr)
-    return float(train(cfg, out)["objective"])
+    out.mkdir(parents=True, exist_ok=True)
+    with claimed(out):  # two reruns given one hydra.run.dir: the second stops before writing
+        check_unused(out)  # checked again: another rerun may have got there first
+        prepare(cfg, out, source, overrides)
+        print(f"stepwise: rerunning {source} into {out}", file=sys.stderr)
+        return float(train(cfg, out)["objective"])
 
 
 def sweep_job(cfg: ExperimentConfig, run_dir: Path) -> float:

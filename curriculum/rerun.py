@@ -44,9 +44,15 @@ def rerun_config(source: str, overrides: List[str]) -> Tuple[ExperimentConfig, P
             OmegaConf.update(merged, key, yaml.safe_load(text), force_add=key.startswith("curriculum.stages."))
         except OmegaConfBaseException as e:
             raise ConfigError(f"rerun: {item}: {str(e).splitlines()[0]}") from None
-    if out.resolve() == src.resolve() or (out / "metrics.csv").exists():
-        raise RunDirError(f"rerun: {out} already holds a run; give a new hydra.run.dir=")
+    if out.resolve() == src.resolve():
+        raise RunDirError(f"rerun: {out} is the run itself; give a new hydra.run.dir=")
+    check_unused(out)
     return OmegaConf.to_object(merged), out
+
+
+def check_unused(out: Path) -> None:
+    if (out / "metrics.csv").exists():
+        raise RunDirError(f"rerun: {out} already holds a run; give a new hydra.run.dir=")
 
 
 def prepare(cfg: ExperimentConfig, out: Path, source: str, overrides: List[str]) -> None:

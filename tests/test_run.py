@@ -257,3 +257,11 @@ def test_a_published_run_reruns_from_its_own_config_row_for_row(tmp_path):
     assert not (tmp_path / "none").exists()
     res = run([f"rerun={tmp_path / 'missing'}"])
     assert res.returncode == 2 and "no such run directory" in res.stderr
+    # a directory another process holds (another rerun into it): one line, exit 2, nothing written
+    from curriculum.run_dir import claimed
+    busy = tmp_path / "busy"
+    busy.mkdir()
+    with claimed(busy):
+        res = run([f"rerun={pub / 'tiny'}", f"hydra.run.dir={busy}"])
+    assert res.returncode == 2 and "is being run by another process" in res.stderr
+    assert sorted(p.name for p in busy.iterdir()) == [".lock"]
