@@ -80,6 +80,12 @@ class Agent(ABC):
     def step(self, tr: Transition) -> Optional[Dict[str, float]]:
         """Take one step's transitions; learn if the agent decides to (then return its stats)."""
 
+    def values(self, obs: np.ndarray) -> Optional[np.ndarray]:
+        """The learner's estimate (N,) of the team's return from obs (N, A, D), in the reward's
+        own units, averaged over the attackers; changes nothing. For curricula that score tasks
+        by the learner's error (curriculum=plr); None: this agent has no value function."""
+        return None
+
     @abstractmethod
     def start_stage(self, num_envs: int, max_steps: int, reset_optimizer: bool) -> None:
         """Fresh environments begin; weights carry over."""

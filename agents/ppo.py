@@ -166,6 +166,11 @@ class PPO(Agent):
         return SQUASH[self.cfg.squash](u.numpy())
 
     @torch.no_grad()
+    def values(self, obs: np.ndarray) -> np.ndarray:
+        v = self._value(self._normalised(obs)).mean(1).double().numpy()
+        return v * float(self.ret_norm.std) if self.cfg.normalize_reward else v  # back to reward units
+
+    @torch.no_grad()
     def policy(self, obs: np.ndarray, greedy: bool, rng) -> np.ndarray:
         x = self._normalised(obs)
         mean = self.actor(x).numpy()

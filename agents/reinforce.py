@@ -146,6 +146,10 @@ class Reinforce(Agent):
         self.last = (x, u, logp)
         return np.tanh(u)
 
+    @torch.no_grad()
+    def values(self, obs: np.ndarray) -> np.ndarray:
+        return self.value_net(torch.from_numpy(self._normalised(obs))).squeeze(-1).mean(1).double().numpy()
+
     def policy(self, obs: np.ndarray, greedy: bool, rng) -> np.ndarray:
         return np.tanh(self._sample(self._normalised(obs), greedy, rng)[0])
 

@@ -19,11 +19,14 @@ import torch
 from tqdm import tqdm
 
 from agents import Transition, make_agent
+from agents.base import Agent
+from config_error import ConfigError
 from curriculum.experiment import ExperimentConfig
 from curriculum.promotion import Promotion
 from curriculum.restart import digest, full_config
 from curriculum.run_dir import CsvLog, RunDirError, read_rows, save_checkpoint, write_json
 from curriculum.samplers import SAMPLERS, column_kinds
+from curriculum.scores import EpisodeScores
 from curriculum.stages import planned_episodes, scaled_stages, stage_sampler, stage_tasks
 from envs import layout, make_vec_env
 from envs.config import model_config
@@ -104,6 +107,12 @@ class Orchestrator:
         spec = layout.spec(cfg.env.max_defenders, cfg.env.history_obs)
         self.agent = make_agent(cfg.agent, spec.dim, cfg.sim.num_envs, seed=cfg.seed, obs_spec=spec)
         self.agent.update_threads = cfg.sim.nthread
+        for name, stage in self.stages:
+            sampler = stage_sampler(stage, f"curriculum.stages.{name}")[0]
+            if SAMPLERS[sampler].uses_scores and type(self.agent).values is Agent.values:
+                raise ConfigError(f"curriculum.stages.{name}.sampler={sampler!r} scores episodes by the "
+                                  f"learner's values, and agent {cfg.agent['name']!r} has none; "
+                                  "use another sampler or an agent with a value function")
         self.state = dict(stage=0, episodes=0, env_steps=0, sim_seconds=0.0, evals=0, updates=0, wall=0.0,
                           stage_log=[], last_eval=None, final_window=[], curriculum_rows=0)
         self.resume_point = None  # a mid-stage checkpoint, consumed by the first _run_stage
@@ -172,6 +181,8 @@ class Orchestrator:
         sampler = SAMPLERS[name_]([t.name for t in tasks[:own]], [t.weight for t in tasks[:own]], **options)
         draw_rng = np.random.default_rng([cfg.seed, si, 29])
         env.draw_tasks = lambda ids: self._draw(ids, sampler, draw_rng, stage.rehearse, own, len(tasks))
+        scores = None if not sampler.uses_scores else EpisodeScores(
+            n, self.stage_envs[si].max_steps, sampler.gamma, sampler.gae_lambda)
         if self.resume_point is not None:
             ck, self.resume_point = self.resume_point, None
             env.load_state_dict(ck["env"])
@@ -180,6 +191,8 @@ class Orchestrator:
             if "sampler" in ck:  # checkpoints from before task samplers had one task
                 sampler.load_state_dict(ck["sampler"])
                 draw_rng.bit_generator.state = ck["draw_rng"]
+            if scores is not None:
+                scores.load_state_dict(ck["scores"])
         else:
             self._curriculum_row(si, name, stage, sampler)
             obs = env.reset()
@@ -199,6 +212,7 @@ class Orchestrator:
         promoted = None
         while promoted is None:
             actions = self.agent.act(obs)
+            values = None if scores is None else self.agent.values(obs)
             next_obs, ev, final_obs = env.step(actions)
             per_term = reward(ev)
             st["env_steps"] += n
@@ -206,6 +220,8 @@ class Orchestrator:
             stats = self.agent.step(Transition(obs, actions, per_term.sum(1), ev.terminated,
                                                ev.timeout, final_obs))
             acc += per_term
+            if scores is not None:
+                scores.record(length, values, per_term.sum(1))
             obs = next_obs
             rate_steps += n
             length += 1
@@ -213,10 +229,12 @@ class Orchestrator:
             for i in np.flatnonzero(ev.done):
                 st["episodes"] += 1
                 task, success = int(ev.task[i]), bool(ev.success[i])
+                score = None if scores is None else scores.finish(  # bootstrapped if cut by the time limit
+                    i, int(length[i]), 0.0 if ev.terminated[i] else float(self.agent.values(final_obs[i:i + 1])[0]))
                 self._write_row(si, name, promo.count + 1, ev, i, acc[i], reward, int(length[i]), tasks[task].name)
                 acc[i], length[i] = 0.0, 0
                 promoted = promo.add(success, own=task < own)
-                if task < own and sampler.observe(task, success):
+                if task < own and sampler.observe(task, success, score):
                     self._curriculum_row(si, name, stage, sampler)
                 if si == len(self.stages) - 1 and task < own:
                     st["final_window"] = (st["final_window"] + [success])[-stage.window:]
@@ -239,7 +257,7 @@ class Orchestrator:
                                       f"'{promoted}' (success {promo.success_rate():.1%} over the window)")
                 self._checkpoint(None, None, None, None, None)
             elif st["episodes"] >= next_checkpoint:
-                self._checkpoint(env, obs, acc, length, promo, sampler, draw_rng)
+                self._checkpoint(env, obs, acc, length, promo, sampler, draw_rng, scores)
                 next_checkpoint += cfg.checkpoint_every
             self.progress.update(name, st["episodes"], promo.success_rate(),
                                  rate_steps / max(time.time() - rate_t0, 1e-9))
@@ -337,7 +355,7 @@ class Orchestrator:
         if self.report is not None:  # at the scheduled point, the same steps in every trial
             self.report(scheduled, rate)
 
-    def _checkpoint(self, env, obs, acc, length, promo, sampler=None, draw_rng=None) -> None:
+    def _checkpoint(self, env, obs, acc, length, promo, sampler=None, draw_rng=None, scores=None) -> None:
         """Everything the loop needs to go on exactly; env None at a stage boundary. Composer
         environments cannot be saved, so their runs resume only from stage boundaries."""
         for log in (self.metrics, self.evals, self.updates, self.curriculum):
@@ -349,7 +367,8 @@ class Orchestrator:
             "env": env.state_dict() if hasattr(env, "state_dict") else None,
             "obs": obs, "acc": acc, "length": length, "promotion": None if promo is None else promo.state_dict(),
             "mid_stage": env is not None, **({} if sampler is None else {
-                "sampler": sampler.state_dict(), "draw_rng": draw_rng.bit_generator.state})})
+                "sampler": sampler.state_dict(), "draw_rng": draw_rng.bit_generator.state}),
+            **({} if scores is None else {"scores": scores.state_dict()})})
 
     def _final_rate(self) -> float:
         window = self.state["final_window"]

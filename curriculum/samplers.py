@@ -19,6 +19,14 @@ A stage's `sampler` is a name or a mapping {name: <sampler>, <option>: value, ..
                      epsilon / n + (1 - epsilon) p (1 - p) / sum(p (1 - p)) (a task not yet
                      played scores 0; uniform while no task scores)
 
+  plr                Prioritized Level Replay (Jiang et al. 2021) over the stage's tasks: each
+                     episode is scored by the learner's positive value loss (curriculum/scores.py,
+                     `gamma`, `gae_lambda`); every `every` own-task episodes each played task's
+                     mean score is folded into a moving average S (`rate`; 1 keeps the latest),
+                     the tasks are ranked by S (a task never scored ranks first), and the weights
+                     become (1 - staleness) h^(1/temperature) / sum + staleness * (episodes since
+                     the task was last played) / sum, h = 1 / rank, then the epsilon floor
+
 A new sampler is one class here (and a yaml that names it); its `kinds` name the per-task
 columns it adds to curriculum.csv (and TensorBoard). `observe` returns True when the
 weights were recomputed (the orchestrator then writes a curriculum.csv row).
@@ -50,6 +58,7 @@ class Sampler:
     name = ""
     options: Dict[str, tuple] = {}  # option -> (default, test of a value, what is allowed)
     kinds = ("weight",)  # the <kind>_<task> columns `columns` gives
+    uses_scores = False  # True: observe() needs each episode's score (curriculum/scores.py)
 
     def __init__(self, tasks: List[str], weights: List[float], **options):
         self.tasks = tasks
@@ -60,7 +69,7 @@ class Sampler:
     def probabilities(self) -> np.ndarray:
         return self.weights
 
-    def observe(self, task: int, success: bool) -> bool:
+    def observe(self, task: int, success: bool, score: float = None) -> bool:
         return False
 
     def columns(self) -> dict:
@@ -90,8 +99,9 @@ EPSILON = (0.2, lambda v: _rate(v) or v == 0, "a number in [0, 1]")
 
 class Adaptive(Sampler):
     """Weights from a score per task, recomputed every `every` own-task episodes from each task's
-    mean success m since the last time (tasks not played then get m = nan), mixed with a
-    uniform floor: epsilon / n + (1 - epsilon) score / sum(score), uniform while no task scores."""
+    mean success (or, with uses_scores, mean episode score) m since the last time (tasks not
+    played then get m = nan), mixed with a uniform floor: epsilon / n + (1 - epsilon) share,
+    share = score / sum(score), uniform while no task scores."""
 
     def __init__(self, tasks, weights, **options):
         super().__init__(tasks, weights, **options)
@@ -103,17 +113,20 @@ class Adaptive(Sampler):
     def score(self, m: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
-    def observe(self, task, success):
-        self.sums[task] += success
+    def share(self, m: np.ndarray) -> np.ndarray:
+        """The distribution the floor is mixed into."""
+        score = self.score(m)
+        return score / score.sum() if score.sum() > 0 else np.full(len(self.tasks), 1.0 / len(self.tasks))
+
+    def observe(self, task, success, score=None):
+        self.sums[task] += score if self.uses_scores else success
         self.counts[task] += 1
         self.since += 1
         if self.since < self.every:
             return False
         played = self.counts > 0
-        score = self.score(np.where(played, self.sums / np.maximum(self.counts, 1), np.nan))
-        n = len(self.tasks)
-        share = score / score.sum() if score.sum() > 0 else np.full(n, 1.0 / n)
-        self.weights = self.epsilon / n + (1.0 - self.epsilon) * share
+        share = self.share(np.where(played, self.sums / np.maximum(self.counts, 1), np.nan))
+        self.weights = self.epsilon / len(self.tasks) + (1.0 - self.epsilon) * share
         self.sums[:], self.counts[:], self.since = 0.0, 0, 0
         return True
 
@@ -192,6 +205,60 @@ class Learnability(Adaptive):
     def load_state_dict(self, state):
         super().load_state_dict(state)
         self.success = np.asarray(state["success"], float)
+
+
+def _positive(v) -> bool:
+    return not isinstance(v, bool) and isinstance(v, (int, float)) and v > 0
+
+
+@sampler("plr")
+class PrioritizedReplay(Adaptive):
+    options = {"every": EVERY, "temperature": (0.1, _positive, "a number > 0"),
+               "staleness": (0.1, lambda v: _rate(v) or v == 0, "a number in [0, 1]"),
+               "rate": (1.0, _rate, "a number in (0, 1]"), "gamma": (0.99, _rate, "a number in (0, 1]"),
+               "gae_lambda": (0.95, lambda v: _rate(v) or v == 0, "a number in [0, 1]"),
+               "epsilon": (0.0, lambda v: _rate(v) or v == 0, "a number in [0, 1]")}
+    kinds = ("weight", "score")
+    uses_scores = True
+
+    def __init__(self, tasks, weights, **options):
+        super().__init__(tasks, weights, **options)
+        self.score_avg = np.full(len(tasks), np.nan)  # moving average of each task's mean episode score
+        self.clock, self.last_played = 0, np.zeros(len(tasks), int)  # own-task episodes
+
+    def observe(self, task, success, score=None):
+        self.clock += 1
+        self.last_played[task] = self.clock
+        return super().observe(task, success, score)
+
+    def share(self, m):
+        played = ~np.isnan(m)
+        first = played & np.isnan(self.score_avg)
+        self.score_avg[first] = m[first]
+        later = played & ~first
+        self.score_avg[later] += self.rate * (m[later] - self.score_avg[later])
+        # rank 1 = highest score; a task never scored ranks first, so it gets played
+        order = np.argsort(-np.nan_to_num(self.score_avg, nan=np.inf), kind="stable")
+        rank = np.empty(len(order))
+        rank[order] = np.arange(1, len(order) + 1)
+        h = (1.0 / rank) ** (1.0 / self.temperature)
+        stale = (self.clock - self.last_played).astype(float)
+        by_age = stale / stale.sum() if stale.sum() > 0 else np.full(len(stale), 1.0 / len(stale))
+        return (1.0 - self.staleness) * h / h.sum() + self.staleness * by_age
+
+    def columns(self):
+        out = super().columns()
+        out.update({f"score_{t}": float(v) for t, v in zip(self.tasks, self.score_avg)})
+        return out
+
+    def state_dict(self):
+        return {**super().state_dict(), "score_avg": self.score_avg.tolist(), "clock": self.clock,
+                "last_played": self.last_played.tolist()}
+
+    def load_state_dict(self, state):
+        super().load_state_dict(state)
+        self.score_avg = np.asarray(state["score_avg"], float)
+        self.clock, self.last_played = state["clock"], np.asarray(state["last_played"], int)
 
 
 def column_kinds() -> list:

@@ -217,3 +217,29 @@ def test_value_norm_clips_around_the_critics_own_outputs_at_act_time():
     m, s = float(agent.value_norm.mean), float(agent.value_norm.std)
     expected = 0.5 * float((((v - (target - m) / s)) ** 2).mean())
     assert float(agent._value_loss(v, target, v.clone())) == pytest.approx(expected, rel=1e-5)
+
+
+@pytest.mark.parametrize("name", ["reinforce", "ppo"])
+def test_values_are_the_critics_mean_over_attackers_in_reward_units_and_change_nothing(name):
+    """curriculum=plr scores episodes with agent.values(): asking must not alter training."""
+    kw = dict(obs_dim=3, num_envs=4, seed=5)
+    a, b = make_agent(SMALL[name], **kw), make_agent(SMALL[name], **kw)
+    rng_a, rng_b = np.random.default_rng(1), np.random.default_rng(1)
+    for t in range(20):
+        obs, other = rng_a.normal(size=(4, 2, 3)), rng_b.normal(size=(4, 2, 3))
+        acts = a.act(obs)
+        v = a.values(obs)
+        assert v.shape == (4,) and np.isfinite(v).all()
+        np.testing.assert_array_equal(acts, b.act(other))  # b never asked
+        reward, done = rng_a.normal(size=4) * 3, rng_a.random(4) < 0.2
+        step(a, obs, acts, reward, done)
+        step(b, other, acts, rng_b.normal(size=4) * 3, rng_b.random(4) < 0.2)
+    x = a._normalised(obs)
+    x = x if torch.is_tensor(x) else torch.from_numpy(x)
+    with torch.no_grad():
+        if name == "ppo":  # the critic's output undone from reward scaling
+            expected = a._value(x).mean(1).double().numpy() * float(a.ret_norm.std)
+            assert float(a.ret_norm.std) != 1.0
+        else:
+            expected = a.value_net(x).squeeze(-1).mean(1).double().numpy()
+    np.testing.assert_allclose(a.values(obs), expected, rtol=1e-6)

@@ -102,16 +102,58 @@ def test_learnability_weights_follow_p_one_minus_p_of_the_moving_average_by_hand
     assert again.probabilities().tolist() == lb.probabilities().tolist()
 
 
-# Env 1 with the ball placed around the goal line, so a 1 s episode succeeds often but not
-# always and the weights have success to follow
-LP = ["curriculum=learning_progress", "curriculum.stages.learning_progress.episodes=120",
-      "curriculum.stages.learning_progress.sampler.every=6", "env=env1", "reward=env1",
-      "env.start.ball.x=[8.0,11.0]", "env.start.ball.y=[-1.0,1.0]", "env.time_limit=1.0", "sim.num_envs=4",
-      "eval.every=16", "eval.episodes=2", "checkpoint_every=8", "progress=false", "agent=ppo",
-      "agent.rollout_steps=16", "logger=tensorboard"]
+def test_plr_ranks_the_moving_average_score_with_temperature_and_staleness_by_hand():
+    from curriculum.samplers import PrioritizedReplay
+    from curriculum.scores import EpisodeScores, positive_value_loss
+    # a 3-step episode, gamma 0.5, lambda 0.5: deltas 1 + 0.5*2 - 1 = 1, 0 + 0.5*0 - 2 = -2,
+    # 4 + 0.5*3 - 0 = 5.5 (cut by the time limit: V after it is 3); A_2 = 5.5,
+    # A_1 = -2 + 0.25*5.5 = -0.625, A_0 = 1 + 0.25*(-0.625) = 0.84375; mean of the positive parts
+    assert positive_value_loss([1, 0, 4], [1, 2, 0], 3.0, 0.5, 0.5) == pytest.approx((5.5 + 0.84375) / 3)
+    sc = EpisodeScores(num_envs=2, max_steps=4, gamma=0.5, lam=0.5)
+    for t, (v, r) in enumerate([(1, 1), (2, 0), (0, 4)]):
+        sc.record(np.array([t, 0]), np.array([v, 9.0]), np.array([r, 9.0]))
+    assert sc.finish(0, 3, 3.0) == pytest.approx((5.5 + 0.84375) / 3)
+    plr = PrioritizedReplay(["a", "b", "c"], [1, 1, 1], every=4, temperature=0.5, staleness=0.2, rate=0.5)
+    assert plr.probabilities().tolist() == pytest.approx([1 / 3] * 3)
+    # window 1: a scores 0.2 and 0.4 (mean 0.3), b 0.1, c 0.5; c played last, a two episodes before
+    stream = [(0, 0.2), (1, 0.1), (0, 0.4), (2, 0.5)]
+    assert [plr.observe(t, False, x) for t, x in stream] == [False, False, False, True]
+    assert plr.score_avg.tolist() == pytest.approx([0.3, 0.1, 0.5])
+    h = np.array([1 / 2, 1 / 3, 1.0]) ** 2  # ranks 2, 3, 1; 1 / temperature = 2
+    age = np.array([4 - 3, 4 - 2, 0])  # own-task episodes since each was last played
+    expected = 0.8 * h / h.sum() + 0.2 * age / age.sum()
+    assert np.allclose(plr.probabilities(), expected)
+    assert plr.columns()["score_c"] == pytest.approx(0.5)
+    # window 2: only b, scoring 0.9 -> 0.1 + 0.5 (0.9 - 0.1) = 0.5, tying c; a tie keeps task order
+    for _ in range(4):
+        plr.observe(1, True, 0.9)
+    assert plr.score_avg.tolist() == pytest.approx([0.3, 0.5, 0.5])
+    h = np.array([1 / 3, 1.0, 1 / 2]) ** 2
+    age = np.array([8 - 3, 0, 8 - 4])
+    assert np.allclose(plr.probabilities(), 0.8 * h / h.sum() + 0.2 * age / age.sum())
+    # a task never scored ranks first; the state goes on identically
+    fresh = PrioritizedReplay(["a", "b"], [1, 1], every=2, temperature=1.0, staleness=0.0)
+    fresh.observe(0, False, 0.7)
+    fresh.observe(0, False, 0.7)
+    assert np.allclose(fresh.probabilities(), [1 / 3, 2 / 3])
+    again = PrioritizedReplay(["a", "b", "c"], [1, 1, 1], every=4, temperature=0.5, staleness=0.2, rate=0.5)
+    again.load_state_dict(plr.state_dict())
+    assert [again.observe(2, False, 0.1) for _ in range(4)] == [plr.observe(2, False, 0.1) for _ in range(4)]
+    assert again.probabilities().tolist() == plr.probabilities().tolist()
 
 
-def test_kill_9_mid_stage_with_learning_progress_resumes_row_for_row(tmp_path):
+def adaptive(name: str) -> list:
+    """A short run of an adaptive sampler: Env 1 with the ball placed around the goal line, so a
+    1 s episode succeeds often but not always and the weights have success to follow."""
+    return [f"curriculum={name}", f"curriculum.stages.{name}.episodes=120", f"curriculum.stages.{name}.sampler.every=6",
+            "env=env1", "reward=env1", "env.start.ball.x=[8.0,11.0]", "env.start.ball.y=[-1.0,1.0]",
+            "env.time_limit=1.0", "sim.num_envs=4", "eval.every=16", "eval.episodes=2", "checkpoint_every=8",
+            "progress=false", "agent=ppo", "agent.rollout_steps=16", "logger=tensorboard"]
+
+
+@pytest.mark.parametrize("name", ["learning_progress", "plr"])
+def test_kill_9_mid_stage_with_an_adaptive_sampler_resumes_row_for_row(name, tmp_path):
+    LP = adaptive(name)  # plr also checkpoints each running episode's values and rewards
     ref = tmp_path / "ref"
     res = run(LP + [f"hydra.run.dir={ref}"])
     assert res.returncode == 0, res.stderr[-2000:]
