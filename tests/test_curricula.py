@@ -316,3 +316,36 @@ def test_a_new_promotion_rule_is_one_registered_class_whose_option_becomes_a_sta
     res = subprocess.run([sys.executable, "-c", NEW_RULE], cwd=ROOT, capture_output=True, text=True)
     assert res.returncode == 0, res.stderr[-2000:]
     assert res.stdout.strip() == "[None, None, 'patience']"
+
+
+def test_plr_refuses_an_agent_without_a_value_function_at_start_up(tmp_path):
+    from omegaconf import OmegaConf
+
+    from agents.base import AGENTS, Agent, register
+    from agents.reinforce import Reinforce, ReinforceConfig
+    from config_error import ConfigError
+    from curriculum.experiment import ExperimentConfig, validate
+    from curriculum.orchestrator import Orchestrator
+
+    @register("no_values", ReinforceConfig)
+    class NoValues(Reinforce):  # a learner that does not offer values()
+        values = Agent.values
+
+    from hydra import compose, initialize_config_dir
+
+    from curriculum.experiment import register_schema
+    register_schema()
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        composed = compose(config_name="config", overrides=["curriculum=plr", "env=env3", "reward=shaped"])
+    try:
+        cfg = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(ExperimentConfig), composed,
+                                                  {"agent": {"name": "no_values"}}))
+        with pytest.raises(ConfigError, match=r"sampler='plr' scores episodes by the learner's values, "
+                                              r"and agent 'no_values' has none"):
+            Orchestrator(validate(cfg), tmp_path)
+        assert not any(tmp_path.iterdir())  # refused before any file was written
+        cfg.agent = {"name": "reinforce"}  # the same curriculum with a learner that has them
+        Orchestrator(validate(cfg), tmp_path)
+        assert (tmp_path / "metrics.csv").exists()
+    finally:
+        del AGENTS["no_values"]
