@@ -310,7 +310,9 @@ class PPO(Agent):
                 "log_std": self.log_std.detach().clone(), "opt": self.opt.state_dict(),
                 "obs_norm": self.obs_norm.state_dict(), "ret_norm": self.ret_norm.state_dict(),
                 "value_norm": self.value_norm.state_dict(), "rng": self.rng.bit_generator.state,
-                "env_steps": self.env_steps, "buf": self.buf, "cursor": self.cursor,
+                "env_steps": self.env_steps, "cursor": self.cursor,
+                # the rollout's filled steps only: the rest is rewritten before it is used
+                "buf": None if self.buf is None else {k: v[:self.cursor].clone() for k, v in self.buf.items()},
                 "discounted": self.discounted.copy(), "num_envs": self.num_envs}
 
     def load_state_dict(self, s: dict) -> None:
@@ -324,4 +326,7 @@ class PPO(Agent):
             getattr(self, key).load_state_dict(s[key])
         self.rng.bit_generator.state = s["rng"]
         self.env_steps, self.buf, self.cursor = s["env_steps"], s["buf"], s["cursor"]
+        if self.buf is not None:  # back to the whole rollout (checkpoints before this held it all)
+            T = self.cfg.rollout_steps
+            self.buf = {k: torch.cat([v, v.new_zeros((T - len(v),) + tuple(v.shape[1:]))]) for k, v in self.buf.items()}
         self.discounted, self.num_envs = s["discounted"].copy(), s["num_envs"]

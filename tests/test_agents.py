@@ -107,6 +107,13 @@ def test_a_saved_agent_continues_exactly_like_the_original(name):
     a, b = make_agent(SMALL[name], **kw), make_agent(SMALL[name], **kw)
     drive(a, 13, np.random.default_rng(1))  # mid-rollout and with episodes half done
     b.load_state_dict(a.state_dict())
+    if name == "ppo":  # a checkpoint holding the whole rollout (as before they held its filled steps only)
+        whole = {**a.state_dict(), "buf": {k: v.clone() for k, v in a.buf.items()}}
+        assert len(a.state_dict()["buf"]["x"]) == a.cursor < len(whole["buf"]["x"])
+        c = make_agent(SMALL[name], **kw)
+        c.load_state_dict(whole)
+        np.testing.assert_array_equal(drive(c, 30, np.random.default_rng(2)), drive(b, 30, np.random.default_rng(2)))
+        b.load_state_dict(a.state_dict())
     np.testing.assert_array_equal(drive(a, 30, np.random.default_rng(2)), drive(b, 30, np.random.default_rng(2)))
 
 
