@@ -8,7 +8,7 @@
 # at a time: finished jobs skip, interrupted ones resume, and a job another lane is running is
 # left to it (the run directory's lock), so no core idles at a study's end. Every $EVERY
 # seconds (default 900), and once at the end, every study is published back with --resumable,
-# so what a sitting leaves behind is at most that old. RESULTS (default docs/results) is where
+# so what a sitting leaves behind is at most that old; at the end each study's status is printed. RESULTS (default docs/results) is where
 # published studies live, RUNS (default runs/studies) where their run directories go.
 set -u
 RESULTS=${RESULTS:-docs/results}
@@ -57,4 +57,8 @@ for pid in "${lanes[@]}"; do
 done
 kill -STOP $publisher; pkill -P $publisher; kill -KILL $publisher  # with its sleep, which holds stdout
 publish_all "$@"
+for spec in "$@"; do  # where every study stands now (python -m results.status)
+    IFS=: read -r _ study overrides <<< "$spec"
+    $PY -m results.status +experiment="$study" ${overrides//:/ } hydra.sweep.dir="$RUNS/$study" < /dev/null
+done
 exit $status

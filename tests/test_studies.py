@@ -262,6 +262,7 @@ def test_continue_studies_runs_publishes_and_on_a_new_machine_skips_what_is_done
     summaries = [json.loads(p.read_text()) for p in pub.glob("*/summary.json")]
     assert len(summaries) == 2 and all(s["status"] == "finished" for s in summaries)
     assert not list(pub.rglob("*.pt"))
+    assert "2 jobs: 2 finished; 0 episodes left" in res.stdout  # results.status at the end
     for job in (tmp_path / "first" / "paper_env2").glob("*seed=*"):  # two lanes, each job run once
         assert [int(r["episode"]) for r in rows(job / "metrics.csv")] == list(range(1, 13))
     # a new machine, the study given as two arguments (one per seed): restored and published once
