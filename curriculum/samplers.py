@@ -54,6 +54,10 @@ def _rate(v) -> bool:
     return not isinstance(v, bool) and isinstance(v, (int, float)) and 0.0 < v <= 1.0
 
 
+def _fraction(v) -> bool:
+    return _rate(v) or (v == 0 and not isinstance(v, bool))
+
+
 class Sampler:
     name = ""
     options: Dict[str, tuple] = {}  # option -> (default, test of a value, what is allowed)
@@ -94,7 +98,7 @@ class Mixture(Sampler):
 
 
 EVERY = (200, lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 1, "an integer >= 1")
-EPSILON = (0.2, lambda v: _rate(v) or v == 0, "a number in [0, 1]")
+EPSILON = (0.2, _fraction, "a number in [0, 1]")
 
 
 class Adaptive(Sampler):
@@ -214,10 +218,9 @@ def _positive(v) -> bool:
 @sampler("plr")
 class PrioritizedReplay(Adaptive):
     options = {"every": EVERY, "temperature": (0.1, _positive, "a number > 0"),
-               "staleness": (0.1, lambda v: _rate(v) or v == 0, "a number in [0, 1]"),
+               "staleness": (0.1, _fraction, "a number in [0, 1]"),
                "rate": (1.0, _rate, "a number in (0, 1]"), "gamma": (0.99, _rate, "a number in (0, 1]"),
-               "gae_lambda": (0.95, lambda v: _rate(v) or v == 0, "a number in [0, 1]"),
-               "epsilon": (0.0, lambda v: _rate(v) or v == 0, "a number in [0, 1]")}
+               "gae_lambda": (0.95, _fraction, "a number in [0, 1]"), "epsilon": (0.0, *EPSILON[1:])}
     kinds = ("weight", "score")
     uses_scores = True
 
