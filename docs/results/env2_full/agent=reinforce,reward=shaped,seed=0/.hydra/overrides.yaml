@@ -1,0 +1,6 @@
+- reward=shaped
+- agent=reinforce
+- seed=0
+- +experiment=paper_env2
+- sim.nthread=1
+- progress=False
