@@ -180,6 +180,16 @@ class LearningProgress(Adaptive):
         self.seen = np.asarray(state["seen"], bool)
 
 
+def fold(avg: np.ndarray, m: np.ndarray, rate: float) -> None:
+    """Fold each played task's m (nan: not played) into its moving average avg, in place:
+    avg += rate (m - avg), a task's first m starting it (avg nan until then)."""
+    played = ~np.isnan(m)
+    first = played & np.isnan(avg)
+    avg[first] = m[first]
+    later = played & ~first
+    avg[later] += rate * (m[later] - avg[later])
+
+
 @sampler("learnability")
 class Learnability(Adaptive):
     options = {"every": EVERY, "rate": (0.25, _rate, "a number in (0, 1]"), "epsilon": EPSILON}
@@ -190,11 +200,7 @@ class Learnability(Adaptive):
         self.success = np.full(len(tasks), np.nan)  # moving average of each task's success
 
     def score(self, m):
-        played = ~np.isnan(m)
-        first = played & np.isnan(self.success)
-        self.success[first] = m[first]
-        later = played & ~first
-        self.success[later] += self.rate * (m[later] - self.success[later])
+        fold(self.success, m, self.rate)
         p = np.nan_to_num(self.success, nan=0.0)  # never played yet: no score until it is
         return p * (1.0 - p)
 
@@ -235,11 +241,7 @@ class PrioritizedReplay(Adaptive):
         return super().observe(task, success, score)
 
     def share(self, m):
-        played = ~np.isnan(m)
-        first = played & np.isnan(self.score_avg)
-        self.score_avg[first] = m[first]
-        later = played & ~first
-        self.score_avg[later] += self.rate * (m[later] - self.score_avg[later])
+        fold(self.score_avg, m, self.rate)
         # rank 1 = highest score; a task never scored ranks first, so it gets played
         order = np.argsort(-np.nan_to_num(self.score_avg, nan=np.inf), kind="stable")
         rank = np.empty(len(order))
