@@ -10,7 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from results import CompareError, latex, plots, table, tasks
+from results import CompareError, latex, per_run, plots, table, tasks
 from results.load import check_same_task, find_runs, label_conditions
 
 NOTES = """\
@@ -44,6 +44,9 @@ def main(argv=None) -> int:
                         "on the paper's axis)")
     p.add_argument("--by-task", type=int, metavar="N",
                    help="also training success per task (each run's last N episodes of it): tasks.md, tasks.csv")
+    p.add_argument("--per-run", type=int, metavar="N",
+                   help="also one row per run (each seed's final and best success, first success, and "
+                        "its last N episodes' training success, goals and both-touched share): runs.md, runs.csv")
     p.add_argument("--permutations", type=int, default=10_000,
                    help="permutation-test relabellings (10000; exact when there are fewer)")
     args = p.parse_args(argv)
@@ -54,8 +57,9 @@ def main(argv=None) -> int:
             raise CompareError("--bootstrap, --smooth and --permutations must be >= 1")
         if args.at_final_stage is not None and args.at_final_stage < 1:
             raise CompareError(f"--at-final-stage={args.at_final_stage}: must be >= 1")
-        if args.by_task is not None and args.by_task < 1:
-            raise CompareError(f"--by-task={args.by_task}: must be >= 1")
+        for name, value in (("--by-task", args.by_task), ("--per-run", args.per_run)):
+            if value is not None and value < 1:
+                raise CompareError(f"{name}={value}: must be >= 1")
         runs = find_runs(args.dirs)
         if not args.mixed_tasks:
             check_same_task(runs)
@@ -67,6 +71,8 @@ def main(argv=None) -> int:
         (out / "results.tex").write_text(latex.latex(rows, args.level, base, args.at_final_stage))
         if args.by_task:
             text += "\n" + tasks.write(tasks.by_task(runs, args.by_task, args.bootstrap), args.by_task, out)
+        if args.per_run:
+            text += "\n" + per_run.write(per_run.by_run(runs, args.per_run, args.level), args.per_run, args.level, out)
         made = [] if args.no_plots else plots.write(runs, out, args.bootstrap, args.smooth)
     except CompareError as e:
         print(f"compare.py: error: {e}", file=sys.stderr)
@@ -79,6 +85,8 @@ def main(argv=None) -> int:
             print(f"{r.status}: {r.path}" + (f" ({r.reason})" if r.reason else ""))
     if args.by_task:
         made = [out / "tasks.md", out / "tasks.csv", *made]
+    if args.per_run:
+        made = [out / "runs.md", out / "runs.csv", *made]
     print(f"wrote {out / 'results.md'}, {out / 'results.csv'}, {out / 'results.tex'}" + "".join(f", {m}" for m in made))
     return 0
 

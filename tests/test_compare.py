@@ -231,3 +231,43 @@ def test_a_run_from_before_task_stages_compares_with_one_made_after_as_one_condi
     res = run([str(tmp_path), "--no-plots", "--out", str(tmp_path / "cmp")], script="compare.py")
     assert res.returncode == 0, res.stderr[-2000:]
     assert "conditions differ in: nothing (one condition)" in res.stdout, res.stdout[:500]
+
+
+def test_per_run_and_by_task_rows_from_a_scripted_run(multirun, tmp_path):
+    # one run whose metrics and evaluations are rewritten to known values
+    one = tmp_path / "runs" / "0"
+    shutil.copytree(multirun / "0", one)
+    table = read_table(one / "metrics.csv")
+    assert len(table) == 8
+    for i, row in enumerate(table, start=1):
+        row.update(task="a" if i % 2 else "b", success=int(i in (3, 7)), goal=int(i in (3, 5, 7)),
+                   touched_0=int(i >= 5), touched_1=int(i >= 5 and i != 6))
+    with open(one / "metrics.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(table[0]))
+        w.writeheader()
+        w.writerows(table)
+    evals = read_table(one / "eval.csv")
+    assert [int(float(e["episode"])) for e in evals] == [4, 8]
+    for e, rate in zip(evals, (0.5, 0.25)):
+        e["success_rate"] = rate
+    with open(one / "eval.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(evals[0]))
+        w.writeheader()
+        w.writerows(evals)
+    out = tmp_path / "cmp"
+    res = run([str(tmp_path / "runs"), "--no-plots", "--per-run", "4", "--by-task", "2", "--bootstrap", "100",
+               "--out", str(out)], script="compare.py")
+    assert res.returncode == 0, res.stderr[-2000:]
+    (r,) = read_table(out / "runs.csv")
+    # the last 4 episodes are 5-8: success at 7, goals at 5 and 7, both touched at 5, 7 and 8
+    assert (r["seed"], r["status"], r["run"]) == ("0", "finished", "0")
+    assert [float(r[k]) for k in ("final_success", "best_success", "episodes_to_level", "first_success_episode",
+                                  "train_success", "goal", "both_touched")] == [0.25, 0.5, 4, 3, 0.25, 0.5, 0.75]
+    assert "| all runs | 0 | finished | 8 | 0.250 | 0.500 | 4 |" in (out / "runs.md").read_text()
+    # task a is episodes 1, 3, 5, 7 (its last 2: 5 and 7, one success); b never succeeds
+    tasks = {t["task"]: t for t in read_table(out / "tasks.csv")}
+    assert {k: (float(t["episodes_mean"]), float(t["success_mean"])) for k, t in tasks.items()} == {
+        "a": (4, 0.5), "b": (4, 0.0)}
+    assert "runs.md" in res.stdout and "tasks.md" in res.stdout
+    res = run([str(tmp_path / "runs"), "--per-run", "0"], script="compare.py")
+    assert res.returncode == 2 and "--per-run=0: must be >= 1" in res.stderr
