@@ -49,6 +49,15 @@ def read_csv(path: Path) -> List[dict]:
         return [{k: _number(v) for k, v in row.items()} for row in csv.DictReader(f)]
 
 
+def write_csv(path: Path, columns: List[str], rows: List[dict]) -> None:
+    """A table compare.py writes beside results.md (keys of a row not in columns are left out)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+
+
 def _number(text: str):
     try:
         return float(text)

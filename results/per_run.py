@@ -3,14 +3,13 @@ condition table averages seeds away; a paper's appendix, and any claim like "4 o
 learn", needs each seed's own numbers."""
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 from typing import List
 
 import numpy as np
 
-from results.load import Run
+from results.load import Run, write_csv
 from results.table import run_numbers
 
 COLUMNS = ["condition", "seed", "status", "run", "episodes", "final_success", "best_success", "episodes_to_level",
@@ -66,11 +65,7 @@ def _cell(key: str, value) -> str:
 
 def write(rows: List[dict], last: int, level: float, out: Path) -> str:
     """runs.csv and runs.md in out; return the Markdown."""
-    out.mkdir(parents=True, exist_ok=True)
-    with open(out / "runs.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(out / "runs.csv", COLUMNS, rows)
     lines = [f"Each run (training shares over its last {last} episodes)", "",
              "| condition | seed | status | episodes | final success | best | episodes to "
              f"{level:g} | AUC | first success | training success | goal | both touched |",

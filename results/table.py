@@ -1,7 +1,6 @@
 """One row per condition and status: the numbers a paper's results table needs."""
 from __future__ import annotations
 
-import csv
 import math
 import re
 from pathlib import Path
@@ -9,7 +8,7 @@ from typing import Dict, List
 
 import numpy as np
 
-from results.load import Run
+from results.load import Run, write_csv
 from results import CompareError
 from results.stats import (bootstrap_ci, difference_ci, episodes_to_level, iqm, normalised_auc,
                            permutation_p, success_at_final_stage)
@@ -177,8 +176,5 @@ def write(rows: List[dict], level: float, out: Path, base: dict = None, at: int 
         for r in rows:
             r.setdefault("baseline", base["condition"])
         columns.append("baseline")
-    with open(out / "results.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(out / "results.csv", columns, rows)
     return text

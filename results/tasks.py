@@ -2,13 +2,12 @@
 learning-progress curriculum did on each of its tasks, not only on the evaluated one."""
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 from typing import List
 
 import numpy as np
 
-from results.load import Run
+from results.load import Run, write_csv
 from results.stats import bootstrap_ci
 
 COLUMNS = ["condition", "task", "seeds", "episodes_mean", "success_mean", "success_ci_low", "success_ci_high"]
@@ -38,11 +37,7 @@ def by_task(runs: List[Run], last: int, n_boot: int) -> List[dict]:
 
 def write(rows: List[dict], last: int, out: Path) -> str:
     """tasks.csv and tasks.md in out; return the Markdown."""
-    out.mkdir(parents=True, exist_ok=True)
-    with open(out / "tasks.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(out / "tasks.csv", COLUMNS, rows)
     lines = [f"Training success by task (each run's last {last} episodes of the task; 95% CI over seeds)", "",
              "| condition | task | seeds | episodes | success [95% CI] |", "| --- | --- | --- | --- | --- |"]
     for r in rows:
