@@ -1,0 +1,6 @@
+- reward=sparse
+- agent=reinforce
+- seed=2
+- +experiment=paper_env2
+- sim.nthread=1
+- progress=False
