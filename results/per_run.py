@@ -33,7 +33,7 @@ def by_run(runs: List[Run], last: int, level: float) -> List[dict]:
         rates = [e["success_rate"] for e in r.evals]
         has = set(metrics[0]) if metrics else set()
         out.append({
-            "condition": r.condition, "seed": str(r.config.get("seed", "")), "status": r.status, "run": r.path.name,
+            "condition": r.condition, "seed": r.config["seed"], "status": r.status, "run": r.path.name,
             "episodes": nums["episodes"], "final_success": nums["final"],
             "best_success": max(rates) if rates else float("nan"), "episodes_to_level": nums["to_level"],
             "auc": nums["auc"], "first_success_episode": first,
@@ -42,14 +42,7 @@ def by_run(runs: List[Run], last: int, level: float) -> List[dict]:
             "both_touched": (_share(tail, lambda row: row["touched_0"] == 1 and row["touched_1"] == 1)
                              if {"touched_0", "touched_1"} <= has else float("nan")),
         })
-    return sorted(out, key=lambda row: (row["condition"], _seed_key(row["seed"]), row["run"]))
-
-
-def _seed_key(seed: str):
-    try:
-        return (0, int(seed))
-    except ValueError:
-        return (1, seed)
+    return sorted(out, key=lambda row: (row["condition"], row["seed"], row["run"]))
 
 
 COUNTS = ("episodes", "episodes_to_level", "first_success_episode")  # the rest are shares in [0, 1]
@@ -71,7 +64,7 @@ def write(rows: List[dict], last: int, level: float, out: Path) -> str:
              f"{level:g} | AUC | first success | training success | goal | both touched |",
              "|" + "---|" * 12]
     for r in rows:
-        cells = [r["condition"], r["seed"], r["status"]] + [_cell(k, r[k]) for k in COLUMNS[4:]]
+        cells = [r["condition"], str(r["seed"]), r["status"]] + [_cell(k, r[k]) for k in COLUMNS[4:]]
         lines.append("| " + " | ".join(cells) + " |")
     text = "\n".join(lines) + "\n"
     (out / "runs.md").write_text(text)

@@ -234,6 +234,7 @@ def test_a_run_from_before_task_stages_compares_with_one_made_after_as_one_condi
 
 
 def test_per_run_and_by_task_rows_from_a_scripted_run(multirun, tmp_path):
+    from results.load import write_csv
     # one run whose metrics and evaluations are rewritten to known values
     one = tmp_path / "runs" / "0"
     shutil.copytree(multirun / "0", one)
@@ -242,18 +243,12 @@ def test_per_run_and_by_task_rows_from_a_scripted_run(multirun, tmp_path):
     for i, row in enumerate(table, start=1):
         row.update(task="a" if i % 2 else "b", success=int(i in (3, 7)), goal=int(i in (3, 5, 7)),
                    touched_0=int(i >= 5), touched_1=int(i >= 5 and i != 6))
-    with open(one / "metrics.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(table[0]))
-        w.writeheader()
-        w.writerows(table)
+    write_csv(one / "metrics.csv", list(table[0]), table)
     evals = read_table(one / "eval.csv")
     assert [int(float(e["episode"])) for e in evals] == [4, 8]
     for e, rate in zip(evals, (0.5, 0.25)):
         e["success_rate"] = rate
-    with open(one / "eval.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(evals[0]))
-        w.writeheader()
-        w.writerows(evals)
+    write_csv(one / "eval.csv", list(evals[0]), evals)
     out = tmp_path / "cmp"
     res = run([str(tmp_path / "runs"), "--no-plots", "--per-run", "4", "--by-task", "2", "--bootstrap", "100",
                "--out", str(out)], script="compare.py")
