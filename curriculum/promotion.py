@@ -16,17 +16,13 @@ from collections import deque
 from typing import Dict, Optional
 
 from config_error import ConfigError
+from curriculum.registry import registrar
 
 RULES: Dict[str, type] = {}
 COMBINE = ("any", "all")
 
 
-def rule(name: str):
-    def wrap(cls):
-        cls.name = name
-        RULES[name] = cls
-        return cls
-    return wrap
+rule = registrar(RULES)
 
 
 class Rule:

@@ -38,16 +38,12 @@ from typing import Dict, List
 import numpy as np
 
 from config_error import ConfigError
+from curriculum.registry import registrar
 
 SAMPLERS: Dict[str, type] = {}
 
 
-def sampler(name: str):
-    def wrap(cls):
-        cls.name = name
-        SAMPLERS[name] = cls
-        return cls
-    return wrap
+sampler = registrar(SAMPLERS)
 
 
 def _rate(v) -> bool:
