@@ -5,6 +5,7 @@ import shutil
 import numpy as np
 import pytest
 
+from results.load import write_csv
 from results.stats import (bootstrap_ci, difference_ci, episodes_to_level, iqm, normalised_auc, permutation_p,
                            success_at_final_stage)
 from tests.cli import ROOT, TINY_SINGLE, run
@@ -234,7 +235,6 @@ def test_a_run_from_before_task_stages_compares_with_one_made_after_as_one_condi
 
 
 def test_per_run_and_by_task_rows_from_a_scripted_run(multirun, tmp_path):
-    from results.load import write_csv
     # one run whose metrics and evaluations are rewritten to known values
     one = tmp_path / "runs" / "0"
     shutil.copytree(multirun / "0", one)
