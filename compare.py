@@ -20,7 +20,9 @@ seeds; IQM: interquartile mean; episodes to {level:g}: total training episodes (
 at the first evaluation reaching {level:g}, median over seeds, runs that never reach it count as
 never; AUC: area under the evaluation success curve over total episodes, divided by its length;
 success at final-stage E (--at-final-stage): the last evaluation within the first E episodes of
-the final stage, the paper's Fig. 8 axis.
+the final stage, the paper's Fig. 8 axis. episodes, env steps, wall min: means over seeds; a run's
+wall time is its own, summed over the sittings it ran in, so runs made on different machines or
+beside other work do not compare by it.
 Rows are split by status: unfinished, pruned and failed runs are never mixed with finished ones.
 Differences (--baseline): mean over seeds minus the baseline's, 95% percentile bootstrap interval
 resampling each condition's seeds, and a two-sided permutation test's p-value.

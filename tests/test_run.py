@@ -25,12 +25,17 @@ def without_wall(table):
     return [{k: v for k, v in r.items() if k != "wall_seconds"} for r in table]
 
 
-@pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("runs") / "tiny"
-    res = run(TINY + REINFORCE + [f"hydra.run.dir={out}"])
+def finished_run(tmp_path_factory, name: str, overrides: list):
+    """A tiny run that must succeed: its directory and the finished process."""
+    out = tmp_path_factory.mktemp("runs") / name
+    res = run(TINY + overrides + [f"hydra.run.dir={out}"])
     assert res.returncode == 0, res.stderr[-2000:]
     return out, res
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    return finished_run(tmp_path_factory, "tiny", REINFORCE)
 
 
 def test_a_tiny_three_stage_run_writes_every_file_consistently(tiny_run):
@@ -77,10 +82,7 @@ REINFORCE = ["agent.episodes_per_update=2"]  # stages of 9-11 episodes: several 
 
 @pytest.fixture(scope="module")
 def tiny_ppo_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("runs") / "tiny_ppo"
-    res = run(TINY + PPO + [f"hydra.run.dir={out}"])
-    assert res.returncode == 0, res.stderr[-2000:]
-    return out, res
+    return finished_run(tmp_path_factory, "tiny_ppo", PPO)
 
 
 def test_a_ppo_run_writes_its_updates_and_differs_from_reinforce(tiny_run, tiny_ppo_run):
