@@ -33,30 +33,14 @@ class ReplayError(RuntimeError):
 
 
 def load_policy(run_dir: Path, checkpoint: Path, defenders):
-    from agents import make_agent
     from config_error import ConfigError
-    from curriculum.experiment import saved_config, validate
-    from curriculum.run_dir import CHECKPOINT, RunDirError, read_checkpoint
-    from curriculum.stages import stage_tasks
-    from envs import layout
+    from curriculum.evaluation import saved_policy
+    from curriculum.run_dir import RunDirError
 
     try:
-        cfg = validate(saved_config(run_dir, str(run_dir)))
-        if checkpoint is None:
-            state = read_checkpoint(run_dir / CHECKPOINT, str(run_dir))
-        else:
-            state = read_checkpoint(checkpoint, f"--checkpoint {checkpoint}")
+        cfg, env, agent = saved_policy(run_dir, checkpoint, defenders)
     except (RunDirError, ConfigError) as e:
         raise ReplayError(str(e)) from None
-    name, last = list(cfg.curriculum.stages.items())[-1]
-    env = stage_tasks(cfg.env, last, name)[-1].env  # what evaluation plays: the final stage's last task
-    if defenders is not None:
-        if not 0 <= defenders <= env.max_defenders:
-            raise ReplayError(f"--defenders {defenders}: allowed 0..{env.max_defenders}")
-        env.defenders = defenders
-    agent = make_agent(cfg.agent, layout.obs_dim(env.max_defenders, env.history_obs), cfg.sim.num_envs,
-                       seed=cfg.seed, obs_spec=layout.spec(env.max_defenders, env.history_obs))
-    agent.load_state_dict(state["agent"])
     return cfg, env, agent, cfg.eval.greedy
 
 

@@ -8,7 +8,6 @@ are discarded, and the next stage starts fresh environments with the same weight
 """
 from __future__ import annotations
 
-import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -21,6 +20,7 @@ from tqdm import tqdm
 from agents import Transition, make_agent
 from agents.base import Agent
 from config_error import ConfigError
+from curriculum.evaluation import play_episodes
 from curriculum.experiment import ExperimentConfig
 from curriculum.promotion import Promotion
 from curriculum.restart import digest, full_config
@@ -321,22 +321,9 @@ class Orchestrator:
         """N episodes on the final stage's scenario, from fresh environments."""
         cfg, st = self.cfg, self.state
         k = st["evals"]
-        sim = dataclasses.replace(cfg.sim, num_envs=cfg.eval.episodes)
-        env = make_vec_env(self.eval_task.env, sim, seed=10_000_019 + cfg.seed * 1000 + k)
-        reward = self.eval_reward
-        rng = np.random.default_rng([cfg.seed, k, 17])
-        obs = env.reset()
-        done = np.zeros(env.num_envs, bool)
-        success, ret, length = np.zeros_like(done), np.zeros(env.num_envs), np.zeros(env.num_envs)
-        while not done.all():
-            actions = self.agent.policy(obs, greedy=cfg.eval.greedy, rng=rng)
-            obs, ev, _ = env.step(actions)
-            live = ~done
-            ret[live] += reward(ev).sum(1)[live]
-            length[live] += 1
-            success |= ev.success & live
-            done |= ev.done
-        env.close()
+        success, ret, length = play_episodes(self.agent, self.eval_task.env, cfg.sim, cfg.eval.episodes,
+                                             10_000_019 + cfg.seed * 1000 + k, cfg.eval.greedy,
+                                             np.random.default_rng([cfg.seed, k, 17]), self.eval_reward)
         final = si == len(self.stages) - 1
         rate = float(success.mean())
         st["evals"] += 1

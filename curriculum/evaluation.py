@@ -1,0 +1,62 @@
+"""Evaluation episodes: a policy played on one scenario from fresh environments, one episode
+each, and the policy of a saved run loaded to play them (run.py's evaluations, results.probe,
+replay.py)."""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from envs import make_vec_env
+
+
+def play_episodes(agent, env_cfg, sim, episodes: int, seed: int, greedy: bool, rng, reward=None):
+    """`episodes` environments, one episode each: (success, return, length), arrays of that length.
+    `reward` (optional) scores each step's events; without it the returns are 0."""
+    env = make_vec_env(env_cfg, dataclasses.replace(sim, num_envs=episodes), seed=seed)
+    obs = env.reset()
+    done = np.zeros(env.num_envs, bool)
+    success, ret, length = np.zeros_like(done), np.zeros(env.num_envs), np.zeros(env.num_envs)
+    while not done.all():
+        actions = agent.policy(obs, greedy=greedy, rng=rng)
+        obs, ev, _ = env.step(actions)
+        live = ~done
+        if reward is not None:
+            ret[live] += reward(ev).sum(1)[live]
+        length[live] += 1
+        success |= ev.success & live
+        done |= ev.done
+    env.close()
+    return success, ret, length
+
+
+def saved_policy(run_dir: Path, checkpoint: Path = None, defenders: int = None):
+    """A run's config, the env its evaluations play (the final stage's last task, or with
+    `defenders`) and its agent with the weights of `checkpoint` (default checkpoints/last.pt).
+    Bad input raises RunDirError or ConfigError with one line."""
+    from agents import make_agent
+    from config_error import ConfigError
+    from curriculum.experiment import saved_config, validate
+    from curriculum.run_dir import CHECKPOINT, RunDirError, read_checkpoint
+    from curriculum.stages import stage_tasks
+    from envs import layout
+
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise RunDirError(f"{run_dir}: no such run directory")
+    cfg = validate(saved_config(run_dir, str(run_dir)))
+    if checkpoint is None:
+        state = read_checkpoint(run_dir / CHECKPOINT, str(run_dir))
+    else:
+        state = read_checkpoint(Path(checkpoint), f"--checkpoint {checkpoint}")
+    name, last = list(cfg.curriculum.stages.items())[-1]
+    env = stage_tasks(cfg.env, last, name)[-1].env
+    if defenders is not None:
+        if not 0 <= defenders <= env.max_defenders:
+            raise ConfigError(f"--defenders {defenders}: allowed 0..{env.max_defenders}")
+        env.defenders = defenders
+    agent = make_agent(cfg.agent, layout.obs_dim(env.max_defenders, env.history_obs), cfg.sim.num_envs,
+                       seed=cfg.seed, obs_spec=layout.spec(env.max_defenders, env.history_obs))
+    agent.load_state_dict(state["agent"])
+    return cfg, env, agent

@@ -1,0 +1,90 @@
+"""Finished runs' final policies played on a task of your choosing: what a curriculum kept of its
+earlier stages (forgetting), or how a policy transfers to a harder task.
+
+    python -m results.probe runs/studies/curricula_env3 --defenders 0 --episodes 64
+
+Every finished run below the given directories (each needs its checkpoints/last.pt: `results.publish`
+drops the checkpoints of finished runs, so probe the study's own run directories) plays
+--episodes fresh episodes, one per environment, on its final task with --defenders K, with its
+evaluation's action rule (`eval.greedy`). Episode seeds depend on the run's seed and --seed only,
+so every condition plays the same starts. It prints one row per condition (mean success over
+seeds, 95% bootstrap CI) and, with --out FILE.csv, writes one row per run. Unfinished runs are
+left out and counted.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "disable")  # nothing renders
+
+import numpy as np  # noqa: E402
+
+from results import CompareError  # noqa: E402
+from results.load import find_runs, label_conditions, write_csv  # noqa: E402
+from results.stats import bootstrap_ci  # noqa: E402
+
+COLUMNS = ["condition", "seed", "run", "episodes_trained", "defenders", "episodes", "success_rate", "mean_length"]
+
+
+def probe_run(path: Path, defenders, episodes: int, seed: int) -> dict:
+    from curriculum.evaluation import play_episodes, saved_policy
+    from curriculum.run_dir import CHECKPOINT, RunDirError
+
+    if not (path / CHECKPOINT).exists():
+        raise RunDirError(f"{path}: no {CHECKPOINT} (results.publish drops finished runs' checkpoints; "
+                          "probe the study's own run directories)")
+    cfg, env, agent = saved_policy(path, defenders=defenders)
+    success, _, length = play_episodes(agent, env, cfg.sim, episodes, 20_000_003 + seed * 1000 + cfg.seed,
+                                       cfg.eval.greedy, np.random.default_rng([cfg.seed, seed, 23]))
+    return {"seed": cfg.seed, "defenders": env.defenders, "episodes": episodes,
+            "success_rate": float(success.mean()), "mean_length": float(length.mean())}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m results.probe", description=__doc__.splitlines()[0])
+    p.add_argument("dirs", nargs="+", help="run or study directories (searched recursively)")
+    p.add_argument("--defenders", type=int, help="defenders in the probed task (default: the final task's)")
+    p.add_argument("--episodes", type=int, default=64, help="episodes per run (64)")
+    p.add_argument("--seed", type=int, default=0, help="changes every run's episode starts (0)")
+    p.add_argument("--out", type=Path, help="also write one row per run to this CSV file")
+    args = p.parse_args(argv)
+    from config_error import ConfigError
+    from curriculum.run_dir import RunDirError
+    try:
+        if args.episodes < 1:
+            raise ConfigError(f"--episodes {args.episodes}: must be >= 1")
+        runs = find_runs(args.dirs)
+        done = [r for r in runs if r.status == "finished"]
+        if not done:
+            raise CompareError(f"no finished runs in {', '.join(args.dirs)} ({len(runs)} unfinished or stopped)")
+        label_conditions(done)
+        rows = []
+        for r in done:
+            row = probe_run(r.path, args.defenders, args.episodes, args.seed)
+            rows.append({"condition": r.condition or "all", "run": str(r.path),
+                         "episodes_trained": int(r.summary.get("episodes", 0)), **row})
+            print(f"{r.path.name}: {row['success_rate']:.3f}", file=sys.stderr)
+    except (CompareError, ConfigError, RunDirError) as e:
+        print(f"probe: error: {e}", file=sys.stderr)
+        return 2
+    if args.out:
+        write_csv(args.out, COLUMNS, rows)
+    left_out = len(runs) - len(done)
+    print(f"{'/'.join(str(d) for d in sorted({r['defenders'] for r in rows}))} defender(s), "
+          f"{args.episodes} episodes a run"
+          + (f"; {left_out} unfinished run(s) left out" if left_out else "") + "\n")
+    print("| condition | seeds | success (mean) | 95% CI | per seed |\n|---|---|---|---|---|")
+    for condition in dict.fromkeys(r["condition"] for r in rows):
+        mine = sorted((r for r in rows if r["condition"] == condition), key=lambda r: r["seed"])
+        rates = np.array([r["success_rate"] for r in mine])
+        lo, hi = bootstrap_ci(rates)
+        print(f"| {condition} | {len(mine)} | {rates.mean():.3f} | [{lo:.3f}, {hi:.3f}] | "
+              + " ".join(f"{x:.2f}" for x in rates) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,66 @@
+"""results.probe: finished runs' final policies played on a chosen task."""
+import csv
+import json
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from tests.cli import ROOT, TINY_SINGLE, run
+
+
+def probe(*args):
+    return subprocess.run([sys.executable, "-m", "results.probe", *map(str, args)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    root = tmp_path_factory.mktemp("probe") / "study"
+    for seed in (0, 1):
+        res = run(TINY_SINGLE + [f"seed={seed}", f"hydra.run.dir={root}/s{seed}"])
+        assert res.returncode == 0, res.stderr[-2000:]
+    return root
+
+
+def test_each_finished_run_plays_the_chosen_task_the_same_way_twice(study, tmp_path):
+    res = probe(study, "--defenders", 0, "--episodes", 4, "--out", tmp_path / "a.csv")
+    assert res.returncode == 0, res.stderr[-2000:]
+    rows = list(csv.DictReader(open(tmp_path / "a.csv")))
+    assert sorted(int(r["seed"]) for r in rows) == [0, 1]
+    for r in rows:
+        assert int(r["defenders"]) == 0 and int(r["episodes"]) == 4 and int(r["episodes_trained"]) == 8
+        assert 0.0 <= float(r["success_rate"]) <= 1.0 and float(r["success_rate"]) * 4 == int(float(r["success_rate"]) * 4)
+        assert 1 <= float(r["mean_length"]) <= 10  # 1 s at 0.1 s a decision
+    mean = sum(float(r["success_rate"]) for r in rows) / 2
+    assert "0 defender(s), 4 episodes a run\n" in res.stdout and f"| all runs | 2 | {mean:.3f} |" in res.stdout
+    again = probe(study, "--defenders", 0, "--episodes", 4, "--out", tmp_path / "b.csv")
+    assert (tmp_path / "a.csv").read_text() == (tmp_path / "b.csv").read_text()
+
+
+def test_unfinished_runs_are_left_out_and_counted(study, tmp_path):
+    copy = tmp_path / "study"
+    shutil.copytree(study, copy)
+    summary = copy / "s1" / "summary.json"
+    summary.write_text(json.dumps({**json.loads(summary.read_text()), "status": "running"}))
+    summary.unlink()
+    res = probe(copy, "--defenders", 1, "--episodes", 2)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "1 defender(s), 2 episodes a run; 1 unfinished run(s) left out" in res.stdout
+    assert "| all runs | 1 |" in res.stdout
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["{tmp}/nope"], "no such directory"),
+    (["{study}", "--defenders", "5"], "--defenders 5: allowed 0..2"),
+    (["{study}", "--episodes", "0"], "--episodes 0: must be >= 1"),
+    (["{bare}"], "no checkpoints/last.pt"),
+])
+def test_bad_input_is_one_clear_error(study, tmp_path, args, needle):
+    bare = tmp_path / "bare"
+    shutil.copytree(study / "s0", bare / "s0")
+    (bare / "s0" / "checkpoints" / "last.pt").unlink()
+    res = probe(*[a.format(tmp=tmp_path, study=study, bare=bare) for a in args])
+    errors = [line for line in res.stderr.splitlines() if line.startswith("probe: error:")]
+    assert res.returncode == 2 and len(errors) == 1 and needle in errors[0], res.stderr[-1000:]
