@@ -8,8 +8,9 @@ drops the checkpoints of finished runs, so probe the study's own run directories
 --episodes fresh episodes, one per environment, on its final task with --defenders K, with its
 evaluation's action rule (`eval.greedy`). Episode seeds depend on the run's seed and --seed only,
 so every condition plays the same starts. It prints one row per condition (mean success over
-seeds, 95% bootstrap CI) and, with --out FILE.csv, writes one row per run. Unfinished runs are
-left out and counted.
+seeds, 95% bootstrap CI), with --baseline COND each other condition's difference from it (95%
+bootstrap CI, permutation p, as compare.py), and with --out FILE.csv one row per run. Unfinished
+runs are left out and counted.
 """
 from __future__ import annotations
 
@@ -24,7 +25,8 @@ import numpy as np  # noqa: E402
 
 from results import CompareError  # noqa: E402
 from results.load import find_runs, label_conditions, write_csv  # noqa: E402
-from results.stats import bootstrap_ci  # noqa: E402
+from results.stats import bootstrap_ci, difference_ci, permutation_p  # noqa: E402
+from results.table import match_condition  # noqa: E402
 
 COLUMNS = ["condition", "seed", "run", "episodes_trained", "defenders", "episodes", "success_rate", "mean_length"]
 
@@ -49,6 +51,7 @@ def main(argv=None) -> int:
     p.add_argument("--defenders", type=int, help="defenders in the probed task (default: the final task's)")
     p.add_argument("--episodes", type=int, default=64, help="episodes per run (64)")
     p.add_argument("--seed", type=int, default=0, help="changes every run's episode starts (0)")
+    p.add_argument("--baseline", help="a condition (as compare.py's --baseline): the others' differences from it")
     p.add_argument("--out", type=Path, help="also write one row per run to this CSV file")
     args = p.parse_args(argv)
     from config_error import ConfigError
@@ -61,10 +64,12 @@ def main(argv=None) -> int:
         if not done:
             raise CompareError(f"no finished runs in {', '.join(args.dirs)} ({len(runs)} unfinished or stopped)")
         label_conditions(done)
+        conditions = list(dict.fromkeys(r.condition or "all runs" for r in done))
+        base = match_condition(conditions, args.baseline) if args.baseline else None
         rows = []
         for r in done:
             row = probe_run(r.path, args.defenders, args.episodes, args.seed)
-            rows.append({"condition": r.condition or "all", "run": str(r.path),
+            rows.append({"condition": r.condition or "all runs", "run": str(r.path),
                          "episodes_trained": int(r.summary.get("episodes", 0)), **row})
             print(f"{r.path.name}: {row['success_rate']:.3f}", file=sys.stderr)
     except (CompareError, ConfigError, RunDirError) as e:
@@ -76,13 +81,19 @@ def main(argv=None) -> int:
     print(f"{'/'.join(str(d) for d in sorted({r['defenders'] for r in rows}))} defender(s), "
           f"{args.episodes} episodes a run"
           + (f"; {left_out} unfinished run(s) left out" if left_out else "") + "\n")
+    rates = {c: np.array([r["success_rate"] for r in sorted(rows, key=lambda r: r["seed"]) if r["condition"] == c])
+             for c in conditions}
     print("| condition | seeds | success (mean) | 95% CI | per seed |\n|---|---|---|---|---|")
-    for condition in dict.fromkeys(r["condition"] for r in rows):
-        mine = sorted((r for r in rows if r["condition"] == condition), key=lambda r: r["seed"])
-        rates = np.array([r["success_rate"] for r in mine])
-        lo, hi = bootstrap_ci(rates)
-        print(f"| {condition} | {len(mine)} | {rates.mean():.3f} | [{lo:.3f}, {hi:.3f}] | "
-              + " ".join(f"{x:.2f}" for x in rates) + " |")
+    for c, x in rates.items():
+        lo, hi = bootstrap_ci(x)
+        print(f"| {c} | {len(x)} | {x.mean():.3f} | [{lo:.3f}, {hi:.3f}] | {' '.join(f'{v:.2f}' for v in x)} |")
+    if base is not None:
+        print(f"\nDifferences from the baseline `{base}` ({len(rates[base])} seeds):\n\n"
+              "| condition | seeds | difference | 95% CI | p |\n|---|---|---|---|---|")
+        for c, x in rates.items():
+            if c != base:
+                d, lo, hi = difference_ci(x, rates[base])
+                print(f"| {c} | {len(x)} | {d:+.3f} | [{lo:+.3f}, {hi:+.3f}] | {permutation_p(x, rates[base]):.3f} |")
     return 0
 
 

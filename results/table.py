@@ -79,21 +79,25 @@ def diff_metrics(rows: List[dict]):
     return [(n, k) for n, k in DIFF_METRICS if all(k in r for r in rows)]
 
 
+def match_condition(labels: List[str], baseline: str) -> str:
+    """The one label `baseline` names: the label itself, its key=value pairs separated by commas
+    or spaces (--baseline agent=ppo,reward=sparse needs no quotes), or a text only it contains."""
+    pairs = set(re.split(r"[,\s]+", baseline.strip()))
+    matches = ([c for c in labels if c == baseline] or [c for c in labels if pairs <= set(c.split())]
+               or [c for c in labels if baseline in c])
+    if len(matches) != 1:
+        raise CompareError(f"--baseline {baseline!r} matches {len(matches)} finished conditions; "
+                           f"give one of: {'; '.join(labels)}")
+    return matches[0]
+
+
 def add_differences(rows: List[dict], baseline: str, n_boot: int, n_perm: int) -> dict:
     """For each finished condition other than `baseline` (a condition's label, or a text only one
     finished label contains), the difference in final success and in AUC from the baseline with
     a 95% bootstrap interval over seeds and a permutation-test p-value, added to its row."""
     finished = [r for r in rows if r["status"] == "finished"]
-    # key=value pairs separated by commas or spaces (--baseline agent=ppo,reward=sparse needs no quotes)
-    pairs = set(re.split(r"[,\s]+", baseline.strip()))
-    matches = ([r for r in finished if r["condition"] == baseline]
-               or [r for r in finished if pairs <= set(r["condition"].split())]
-               or [r for r in finished if baseline in r["condition"]])
-    if len(matches) != 1:
-        labels = "; ".join(r["condition"] for r in finished)
-        raise CompareError(f"--baseline {baseline!r} matches {len(matches)} finished conditions; "
-                           f"give one of: {labels}")
-    base = matches[0]
+    label = match_condition([r["condition"] for r in finished], baseline)
+    base = next(r for r in finished if r["condition"] == label)
     for r in finished:
         if r is base:
             continue

@@ -263,6 +263,7 @@ def test_per_run_and_by_task_rows_from_a_scripted_run(multirun, tmp_path):
     tasks = {t["task"]: t for t in read_table(out / "tasks.csv")}
     assert {k: (float(t["episodes_mean"]), float(t["success_mean"])) for k, t in tasks.items()} == {
         "a": (4, 0.5), "b": (4, 0.0)}
+    assert {t["status"] for t in tasks.values()} == {"finished"}
     assert "runs.md" in res.stdout and "tasks.md" in res.stdout
     res = run([str(tmp_path / "runs"), "--per-run", "0"], script="compare.py")
     assert res.returncode == 2 and "--per-run=0: must be >= 1" in res.stderr

@@ -39,6 +39,26 @@ def test_each_finished_run_plays_the_chosen_task_the_same_way_twice(study, tmp_p
     assert (tmp_path / "a.csv").read_text() == (tmp_path / "b.csv").read_text()
 
 
+def test_differences_from_a_baseline_are_the_csv_means_and_a_wrong_baseline_lists_the_conditions(study, tmp_path):
+    other = tmp_path / "other" / "s0"
+    res = run(TINY_SINGLE + ["agent.policy_lr=0.01", f"hydra.run.dir={other}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    res = probe(study, other.parent, "--defenders", 0, "--episodes", 4, "--baseline", "agent.policy_lr=0.0001",
+                "--out", tmp_path / "p.csv")
+    assert res.returncode == 0, res.stderr[-2000:]
+    rows = list(csv.DictReader(open(tmp_path / "p.csv")))
+    rate = {c: [float(r["success_rate"]) for r in rows if r["condition"] == c] for c in {r["condition"] for r in rows}}
+    assert sorted(map(len, rate.values())) == [1, 2]
+    base, = (c for c in rate if "0.0001" in c)
+    moved, = (c for c in rate if c != base)
+    diff = sum(rate[moved]) - sum(rate[base]) / 2
+    assert f"Differences from the baseline `{base}` (2 seeds)" in res.stdout
+    assert f"| {moved} | 1 | {diff:+.3f} |" in res.stdout
+    res = probe(study, other.parent, "--defenders", 0, "--episodes", 1, "--baseline", "agent.policy_lr=7")
+    errors = [line for line in res.stderr.splitlines() if line.startswith("probe: error:")]
+    assert res.returncode == 2 and len(errors) == 1 and base in errors[0] and moved in errors[0], res.stderr[-1000:]
+
+
 def test_unfinished_runs_are_left_out_and_counted(study, tmp_path):
     copy = tmp_path / "study"
     shutil.copytree(study, copy)

@@ -5,7 +5,8 @@
 #   python run.py -m +experiment=paper_env3 agent=ppo      # none, three_stage (if not yet run)
 #   python run.py -m +experiment=curricula_env3            # rehearsal, mixture, learning progress
 #   python compare.py runs/studies/curricula_env3 runs/studies/paper_env3/agent=ppo,* \
-#       --level 0.1 --baseline curriculum=none --by-task 1000
+#       --level 0.5 --baseline curriculum=none --at-final-stage 2500 --by-task 1000
+#   python -m results.probe runs/studies/curricula_env3 --defenders 0   # what each policy kept
 defaults:
   - override /env: env3
   - override /reward: shaped
