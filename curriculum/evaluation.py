@@ -47,6 +47,9 @@ def saved_policy(run_dir: Path, checkpoint: Path = None, defenders: int = None):
         raise RunDirError(f"{run_dir}: no such run directory")
     cfg = validate(saved_config(run_dir, str(run_dir)))
     if checkpoint is None:
+        if not (run_dir / CHECKPOINT).exists():
+            raise RunDirError(f"{run_dir}: no {CHECKPOINT} (results.publish drops finished runs' checkpoints; "
+                              "use the study's own run directories, or give a checkpoint)")
         state = read_checkpoint(run_dir / CHECKPOINT, str(run_dir))
     else:
         state = read_checkpoint(Path(checkpoint), f"--checkpoint {checkpoint}")

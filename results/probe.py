@@ -33,11 +33,7 @@ COLUMNS = ["condition", "seed", "run", "episodes_trained", "defenders", "episode
 
 def probe_run(path: Path, defenders, episodes: int, seed: int) -> dict:
     from curriculum.evaluation import play_episodes, saved_policy
-    from curriculum.run_dir import CHECKPOINT, RunDirError
 
-    if not (path / CHECKPOINT).exists():
-        raise RunDirError(f"{path}: no {CHECKPOINT} (results.publish drops finished runs' checkpoints; "
-                          "probe the study's own run directories)")
     cfg, env, agent = saved_policy(path, defenders=defenders)
     success, _, length = play_episodes(agent, env, cfg.sim, episodes, 20_000_003 + seed * 1000 + cfg.seed,
                                        cfg.eval.greedy, np.random.default_rng([cfg.seed, seed, 23]))
@@ -64,12 +60,12 @@ def main(argv=None) -> int:
         if not done:
             raise CompareError(f"no finished runs in {', '.join(args.dirs)} ({len(runs)} unfinished or stopped)")
         label_conditions(done)
-        conditions = list(dict.fromkeys(r.condition or "all runs" for r in done))
+        conditions = list(dict.fromkeys(r.condition for r in done))
         base = match_condition(conditions, args.baseline) if args.baseline else None
         rows = []
         for r in done:
             row = probe_run(r.path, args.defenders, args.episodes, args.seed)
-            rows.append({"condition": r.condition or "all runs", "run": str(r.path),
+            rows.append({"condition": r.condition, "run": str(r.path),
                          "episodes_trained": int(r.summary.get("episodes", 0)), **row})
             print(f"{r.path.name}: {row['success_rate']:.3f}", file=sys.stderr)
     except (CompareError, ConfigError, RunDirError) as e:
@@ -81,8 +77,8 @@ def main(argv=None) -> int:
     print(f"{'/'.join(str(d) for d in sorted({r['defenders'] for r in rows}))} defender(s), "
           f"{args.episodes} episodes a run"
           + (f"; {left_out} unfinished run(s) left out" if left_out else "") + "\n")
-    rates = {c: np.array([r["success_rate"] for r in sorted(rows, key=lambda r: r["seed"]) if r["condition"] == c])
-             for c in conditions}
+    by_seed = sorted(rows, key=lambda r: r["seed"])
+    rates = {c: np.array([r["success_rate"] for r in by_seed if r["condition"] == c]) for c in conditions}
     print("| condition | seeds | success (mean) | 95% CI | per seed |\n|---|---|---|---|---|")
     for c, x in rates.items():
         lo, hi = bootstrap_ci(x)

@@ -1,6 +1,5 @@
 """results.probe: finished runs' final policies played on a chosen task."""
 import csv
-import json
 import shutil
 import subprocess
 import sys
@@ -63,7 +62,6 @@ def test_unfinished_runs_are_left_out_and_counted(study, tmp_path):
     copy = tmp_path / "study"
     shutil.copytree(study, copy)
     summary = copy / "s1" / "summary.json"
-    summary.write_text(json.dumps({**json.loads(summary.read_text()), "status": "running"}))
     summary.unlink()
     res = probe(copy, "--defenders", 1, "--episodes", 2)
     assert res.returncode == 0, res.stderr[-2000:]
