@@ -25,7 +25,9 @@ wall time is its own, summed over the sittings it ran in, so runs made on differ
 beside other work do not compare by it.
 Rows are split by status: unfinished, pruned and failed runs are never mixed with finished ones.
 Differences (--baseline): mean over seeds minus the baseline's, 95% percentile bootstrap interval
-resampling each condition's seeds, and a two-sided permutation test's p-value.
+resampling each condition's seeds, and a two-sided permutation test's p-value; with --paired,
+the mean of per-seed differences, the pairs resampled, and a sign-flip test (with n pairs p is
+never below 2 / 2^n: 0.0625 for 5).
 """
 
 
@@ -40,6 +42,9 @@ def main(argv=None) -> int:
     p.add_argument("--no-plots", action="store_true", help="the table only")
     p.add_argument("--baseline", help="a condition (its label, or text only its label contains): every other "
                                       "finished condition's difference from it, with a 95%% CI and a p-value")
+    p.add_argument("--paired", action="store_true",
+                   help="with --baseline: pair each condition's seed i with the baseline's seed i (conditions "
+                        "that share each seed's start, e.g. a stage 0); every condition needs the baseline's seeds")
     p.add_argument("--at-final-stage", type=int, metavar="E",
                    help="also success at the last evaluation within the first E final-stage episodes, "
                         "and its difference with --baseline (curricula of unequal final stages compared "
@@ -62,12 +67,15 @@ def main(argv=None) -> int:
         for name, value in (("--by-task", args.by_task), ("--per-run", args.per_run)):
             if value is not None and value < 1:
                 raise CompareError(f"{name}={value}: must be >= 1")
+        if args.paired and not args.baseline:
+            raise CompareError("--paired pairs conditions with a baseline: give --baseline too")
         runs = find_runs(args.dirs)
         if not args.mixed_tasks:
             check_same_task(runs)
         keys = label_conditions(runs)
         rows = table.build(runs, args.level, args.bootstrap, args.at_final_stage)
-        base = table.add_differences(rows, args.baseline, args.bootstrap, args.permutations) if args.baseline else None
+        base = (table.add_differences(rows, args.baseline, args.bootstrap, args.permutations, args.paired)
+                if args.baseline else None)
         out = Path(args.out) if args.out else Path(args.dirs[0]) / "comparison"
         text = table.write(rows, args.level, out, base, args.at_final_stage)
         (out / "results.tex").write_text(latex.latex(rows, args.level, base, args.at_final_stage))

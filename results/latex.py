@@ -62,6 +62,6 @@ def latex(rows: List[dict], level: float, base: dict = None, at: int = None) -> 
                "success curve over its episodes.")
     if base is not None:
         caption += (f" Differences from {escape(base['condition'])}: 95\\% bootstrap interval over seeds and a "
-                    "two-sided permutation test's $p$.")
+                    "two-sided permutation test's $p$" + (", both paired by seed." if base.get("_paired") else "."))
     lines += ["\\bottomrule", "\\end{tabular}", f"\\caption{{{caption}}}", "\\end{table}"]
     return "\n".join(lines) + "\n"

@@ -25,8 +25,8 @@ import numpy as np  # noqa: E402
 
 from results import CompareError  # noqa: E402
 from results.load import find_runs, label_conditions, write_csv  # noqa: E402
-from results.stats import bootstrap_ci, difference_ci, permutation_p  # noqa: E402
-from results.table import match_condition  # noqa: E402
+from results.stats import bootstrap_ci  # noqa: E402
+from results.table import add_differences, match_condition, seed_pairs  # noqa: E402
 
 COLUMNS = ["condition", "seed", "run", "episodes_trained", "defenders", "episodes", "success_rate", "mean_length"]
 
@@ -48,6 +48,7 @@ def main(argv=None) -> int:
     p.add_argument("--episodes", type=int, default=64, help="episodes per run (64)")
     p.add_argument("--seed", type=int, default=0, help="changes every run's episode starts (0)")
     p.add_argument("--baseline", help="a condition (as compare.py's --baseline): the others' differences from it")
+    p.add_argument("--paired", action="store_true", help="with --baseline: differences paired by seed (as compare.py)")
     p.add_argument("--out", type=Path, help="also write one row per run to this CSV file")
     args = p.parse_args(argv)
     from config_error import ConfigError
@@ -55,6 +56,8 @@ def main(argv=None) -> int:
     try:
         if args.episodes < 1:
             raise ConfigError(f"--episodes {args.episodes}: must be >= 1")
+        if args.paired and not args.baseline:
+            raise CompareError("--paired pairs conditions with a baseline: give --baseline too")
         runs = find_runs(args.dirs)
         done = [r for r in runs if r.status == "finished"]
         if not done:
@@ -62,6 +65,13 @@ def main(argv=None) -> int:
         label_conditions(done)
         conditions = list(dict.fromkeys(r.condition for r in done))
         base = match_condition(conditions, args.baseline) if args.baseline else None
+        # one row per condition, as results.table's (seeds in order), so differences are compare.py's
+        by_seed = sorted(done, key=lambda r: r.config.get("seed"))
+        groups = {c: {"condition": c, "status": "finished", "_runs": [str(r.path) for r in by_seed if r.condition == c],
+                      "_seeds": [str(r.config.get("seed")) for r in by_seed if r.condition == c]} for c in conditions}
+        if args.paired:  # refused before any episode is played
+            for c in conditions:
+                seed_pairs(groups[c], groups[base])
         rows = []
         for r in done:
             row = probe_run(r.path, args.defenders, args.episodes, args.seed)
@@ -77,19 +87,21 @@ def main(argv=None) -> int:
     print(f"{'/'.join(str(d) for d in sorted({r['defenders'] for r in rows}))} defender(s), "
           f"{args.episodes} episodes a run"
           + (f"; {left_out} unfinished run(s) left out" if left_out else "") + "\n")
-    by_seed = sorted(rows, key=lambda r: r["seed"])
-    rates = {c: np.array([r["success_rate"] for r in by_seed if r["condition"] == c]) for c in conditions}
     print("| condition | seeds | success (mean) | 95% CI | per seed |\n|---|---|---|---|---|")
-    for c, x in rates.items():
+    rate = {r["run"]: r["success_rate"] for r in rows}
+    for c, g in groups.items():
+        g["_final"] = x = np.array([rate[run] for run in g["_runs"]])
         lo, hi = bootstrap_ci(x)
         print(f"| {c} | {len(x)} | {x.mean():.3f} | [{lo:.3f}, {hi:.3f}] | {' '.join(f'{v:.2f}' for v in x)} |")
     if base is not None:
-        print(f"\nDifferences from the baseline `{base}` ({len(rates[base])} seeds):\n\n"
+        add_differences(list(groups.values()), base, n_boot=10_000, n_perm=10_000, paired=args.paired)
+        print(f"\nDifferences from the baseline `{base}` ({len(groups[base]['_seeds'])} seeds"
+              + (", paired by seed" if args.paired else "") + "):\n\n"
               "| condition | seeds | difference | 95% CI | p |\n|---|---|---|---|---|")
-        for c, x in rates.items():
+        for c, g in groups.items():
             if c != base:
-                d, lo, hi = difference_ci(x, rates[base])
-                print(f"| {c} | {len(x)} | {d:+.3f} | [{lo:+.3f}, {hi:+.3f}] | {permutation_p(x, rates[base]):.3f} |")
+                print(f"| {c} | {len(g['_final'])} | {g['diff_final']:+.3f} | [{g['diff_final_ci_low']:+.3f}, "
+                      f"{g['diff_final_ci_high']:+.3f}] | {g['diff_final_p']:.3f} |")
     return 0
 
 

@@ -89,3 +89,31 @@ def permutation_p(a, b, n_perm: int = 10_000, seed: int = 0) -> float:
     sums = pooled[idx].sum(1)
     diffs = np.abs(sums / n - (total - sums) / len(b))
     return float((np.sum(diffs >= observed) + 1) / (n_perm + 1))
+
+
+def paired_difference_ci(a, b, n_boot: int = 10_000, level: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
+    """mean(a - b) over pairs (a[i], b[i] share a seed) and its percentile bootstrap interval,
+    resampling the pairs: what the two conditions share per seed cancels out of the interval."""
+    d = np.asarray(a, float) - np.asarray(b, float)
+    if len(d) == 1:
+        return float(d[0]), float(d[0]), float(d[0])
+    rng = np.random.default_rng(seed)
+    boot = d[rng.integers(0, len(d), size=(n_boot, len(d)))].mean(1)
+    alpha = (1.0 - level) / 2
+    lo, hi = np.quantile(boot, [alpha, 1 - alpha])
+    return float(d.mean()), float(lo), float(hi)
+
+
+def sign_flip_p(a, b, n_perm: int = 10_000, seed: int = 0) -> float:
+    """Two-sided paired permutation test of mean(a - b) = 0: the share of sign flips of the
+    per-pair differences whose |mean| is at least the observed one. Exact (all 2^n flips) when
+    there are at most n_perm of them, so with n pairs p is never below 2 / 2^n (0.0625 for 5);
+    otherwise n_perm random flips, (k + 1) / (n + 1)."""
+    d = np.asarray(a, float) - np.asarray(b, float)
+    observed = abs(d.mean()) - 1e-12  # ties count as extreme
+    if 2 ** len(d) <= n_perm:
+        signs = 1 - 2 * ((np.arange(2 ** len(d))[:, None] >> np.arange(len(d))) & 1)
+        return float(np.mean(np.abs((signs * d).mean(1)) >= observed))
+    rng = np.random.default_rng(seed)
+    signs = rng.choice([-1.0, 1.0], size=(n_perm, len(d)))
+    return float((np.sum(np.abs((signs * d).mean(1)) >= observed) + 1) / (n_perm + 1))

@@ -8,10 +8,10 @@ from typing import Dict, List
 
 import numpy as np
 
-from results.load import Run, write_csv
+from results.load import MISSING, Run, write_csv
 from results import CompareError
 from results.stats import (bootstrap_ci, difference_ci, episodes_to_level, iqm, normalised_auc,
-                           permutation_p, success_at_final_stage)
+                           paired_difference_ci, permutation_p, sign_flip_p, success_at_final_stage)
 
 STATUS_ORDER = ("finished", "unfinished", "pruned", "failed")
 
@@ -63,6 +63,7 @@ def build(runs: List[Run], level: float, n_boot: int, at: int = None) -> List[di
             "wall_minutes_mean": float(np.mean([n["wall"] for n in nums])) / 60,
             "trials": " ".join(str(t) for t in sorted(r.trial for r in members if r.trial is not None)),
             "_final": final, "_auc": np.array([n["auc"] for n in nums]),
+            "_seeds": [str(r.config.get("seed", MISSING)) for r in members],
         })
         if at:
             at_final = np.array([n["at_final_stage"] for n in nums])
@@ -91,30 +92,56 @@ def match_condition(labels: List[str], baseline: str) -> str:
     return matches[0]
 
 
-def add_differences(rows: List[dict], baseline: str, n_boot: int, n_perm: int) -> dict:
+def add_differences(rows: List[dict], baseline: str, n_boot: int, n_perm: int, paired: bool = False) -> dict:
     """For each finished condition other than `baseline` (a condition's label, or a text only one
     finished label contains), the difference in final success and in AUC from the baseline with
-    a 95% bootstrap interval over seeds and a permutation-test p-value, added to its row."""
+    a 95% bootstrap interval over seeds and a permutation-test p-value, added to its row.
+    paired: seed i of a condition against seed i of the baseline (pairs resampled, signs flipped)."""
     finished = [r for r in rows if r["status"] == "finished"]
     label = match_condition([r["condition"] for r in finished], baseline)
     base = next(r for r in finished if r["condition"] == label)
+    base["_paired"] = paired
     for r in finished:
         if r is base:
             continue
+        order = seed_pairs(r, base) if paired else None
         for name, key in diff_metrics([r, base]):
             if name == "at_final_stage" and (np.isnan(r[key]).any() or np.isnan(base[key]).any()):
                 raise CompareError(f"--at-final-stage: a run of {r['condition']!r} or {base['condition']!r} "
                                    "has fewer final-stage episodes than that; give at most the shortest final stage")
-            diff, lo, hi = difference_ci(r[key], base[key], n_boot=n_boot)
+            if paired:
+                a, b = r[key][order[0]], base[key][order[1]]
+                diff, lo, hi = paired_difference_ci(a, b, n_boot=n_boot)
+                p = sign_flip_p(a, b, n_perm=n_perm)
+            else:
+                diff, lo, hi = difference_ci(r[key], base[key], n_boot=n_boot)
+                p = permutation_p(r[key], base[key], n_perm=n_perm)
             r[f"diff_{name}"], r[f"diff_{name}_ci_low"], r[f"diff_{name}_ci_high"] = diff, lo, hi
-            r[f"diff_{name}_p"] = permutation_p(r[key], base[key], n_perm=n_perm)
+            r[f"diff_{name}_p"] = p
     return base
+
+
+def seed_pairs(a: dict, b: dict):
+    """Indices into a's and b's runs that put the same seeds side by side; the seeds of two
+    paired conditions must be the same, each once."""
+    for row in (a, b):
+        twice = sorted({s for s in row["_seeds"] if row["_seeds"].count(s) > 1})
+        if twice:
+            raise CompareError(f"--paired: {row['condition']!r} has seed(s) {', '.join(twice)} more than once; "
+                               "pair conditions whose runs have one seed each")
+    if set(a["_seeds"]) != set(b["_seeds"]):
+        raise CompareError(f"--paired: {a['condition']!r} has seeds {' '.join(sorted(a['_seeds']))} but the "
+                           f"baseline {b['condition']!r} has {' '.join(sorted(b['_seeds']))}; pairing needs the "
+                           "same seeds (or drop --paired)")
+    seeds = sorted(b["_seeds"])
+    return [a["_seeds"].index(s) for s in seeds], [b["_seeds"].index(s) for s in seeds]
 
 
 def differences_markdown(rows: List[dict], base: dict, at: int = None) -> str:
     names = [n for n, _ in diff_metrics([base])]
     head = ["condition", "seeds"] + [c for n in names for c in (DIFF_HEADS[n].format(at=at), "95% CI", "p")]
-    lines = [f"Differences from the baseline `{base['condition']}` ({base['seeds']} seeds):", "",
+    paired = ", paired by seed" if base.get("_paired") else ""
+    lines = [f"Differences from the baseline `{base['condition']}` ({base['seeds']} seeds{paired}):", "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         if "diff_final" not in r:
@@ -174,11 +201,12 @@ def write(rows: List[dict], level: float, out: Path, base: dict = None, at: int 
         text += "\n" + differences_markdown(rows, base, at)
     (out / "results.md").write_text(text)
     # the difference columns come once, after the rest, whichever row is first
-    columns = [k for k in rows[0] if not k.startswith(("_", "diff_")) and k != "baseline"]
+    columns = [k for k in rows[0] if not k.startswith(("_", "diff_")) and k not in ("baseline", "paired")]
     if base is not None:  # the difference columns, empty for the baseline and unfinished rows
         columns += [f"diff_{m}{s}" for m, _ in diff_metrics([base]) for s in ("", "_ci_low", "_ci_high", "_p")]
         for r in rows:
             r.setdefault("baseline", base["condition"])
-        columns.append("baseline")
+            r.setdefault("paired", bool(base.get("_paired")))
+        columns += ["baseline", "paired"]
     write_csv(out / "results.csv", columns, rows)
     return text

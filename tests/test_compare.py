@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from results.load import write_csv
-from results.stats import (bootstrap_ci, difference_ci, episodes_to_level, iqm, normalised_auc, permutation_p,
-                           success_at_final_stage)
+from results.stats import (bootstrap_ci, difference_ci, episodes_to_level, iqm, normalised_auc,
+                           paired_difference_ci, permutation_p, sign_flip_p, success_at_final_stage)
 from tests.cli import ROOT, TINY_SINGLE, run
 
 RUN_FILES = (".hydra/config.yaml", "metrics.csv", "eval.csv", "stages.json", "summary.json", "checkpoints/last.pt")
@@ -50,6 +50,35 @@ def test_permutation_p_with_sampled_relabellings_when_there_are_too_many():
     rng = np.random.default_rng(0)
     same = permutation_p(rng.normal(size=10), rng.normal(size=10), n_perm=2000)
     assert 0.05 < same <= 1.0
+
+
+def test_paired_difference_and_sign_flip_p_worked_by_hand():
+    # a = [1, 2, 3], b = [0, 1, 2]: every pair differs by 1, so the paired interval is [1, 1] and
+    # only the two all-same-sign flips of the 2^3 = 8 reach |mean| 1: p = 2/8; unpaired, the
+    # seeds' spread hides it (10 of the 20 relabellings reach |1|)
+    assert paired_difference_ci([1, 2, 3], [0, 1, 2]) == (1.0, 1.0, 1.0)
+    assert sign_flip_p([1, 2, 3], [0, 1, 2]) == pytest.approx(2 / 8)
+    assert permutation_p([1, 2, 3], [0, 1, 2]) == pytest.approx(0.5)
+    # differences [1, 2, 3]: sums under the 8 flips are +-6, +-4, +-2, 0, 0; only +-6 reach |6|
+    assert sign_flip_p([1, 2, 3], [0, 0, 0]) == pytest.approx(2 / 8)
+    # differences [0.4, -0.2]: the 4 flips give |mean| 0.1, 0.3, 0.3, 0.1, all at least 0.1
+    assert sign_flip_p([0.5, 0.1], [0.1, 0.3]) == 1.0
+    # two pairs: the bootstrap means are d0, d1 or their mean, each extreme with probability
+    # 1/4 > 2.5%, so the 95% interval is [min d, max d]
+    assert paired_difference_ci([0.5, 0.1], [0.1, 0.3]) == (pytest.approx(0.1), pytest.approx(-0.2),
+                                                             pytest.approx(0.4))
+    # 2^20 flips > 10000: sampled, and almost surely none but the observed reaches |1|
+    assert sign_flip_p(np.ones(20), np.zeros(20), n_perm=10_000) == pytest.approx(1 / 10_001)
+
+
+def test_paired_differences_line_seeds_up_whatever_order_the_runs_came_in():
+    from results.table import add_differences
+    base = {"condition": "c=a", "status": "finished", "_final": np.array([0.1, 0.5, 0.9]), "_seeds": ["0", "1", "2"]}
+    other = {"condition": "c=b", "status": "finished", "_final": np.array([1.0, 0.6, 0.2]), "_seeds": ["2", "1", "0"]}
+    add_differences([base, other], "c=a", n_boot=1000, n_perm=1000, paired=True)
+    # seed by seed: 0.2 - 0.1, 0.6 - 0.5, 1.0 - 0.9, each 0.1, so the interval is that one value
+    assert [other[f"diff_final{k}"] for k in ("", "_ci_low", "_ci_high")] == [pytest.approx(0.1)] * 3
+    assert other["diff_final_p"] == pytest.approx(2 / 8)
 
 
 def test_curve_summaries():
@@ -180,6 +209,40 @@ def test_results_tex_holds_the_finished_rows_and_differences_of_results_csv(mult
     from results.latex import escape
     assert escape("agent.episodes_per_update=<unset> 50% & {x}") == (
         r"agent.episodes\_per\_update=\textless{}unset\textgreater{} 50\% \& \{x\}")
+
+
+def test_paired_differences_pair_each_seed_with_the_baselines_and_need_its_seeds(multirun, tmp_path):
+    runs = tmp_path / "runs"
+    shutil.copytree(multirun, runs, ignore=shutil.ignore_patterns("comparison"))
+    from omegaconf import OmegaConf
+    final = {("sparse", 0): 0.25, ("sparse", 1): 0.5, ("shaped", 0): 0.5, ("shaped", 1): 1.0}
+    for job in "0123":  # tiny runs never score: give each run its own last evaluation
+        cfg = OmegaConf.load(runs / job / ".hydra" / "config.yaml")
+        evals = read_table(runs / job / "eval.csv")
+        evals[-1]["success_rate"] = final[(cfg.reward.name, cfg.seed)]
+        write_csv(runs / job / "eval.csv", list(evals[0]), evals)
+    res = run([str(runs), "--no-plots", "--baseline", "reward=sparse", "--paired"], script="compare.py")
+    assert res.returncode == 0, res.stderr[-2000:]
+    d = [final[("shaped", s)] - final[("sparse", s)] for s in (0, 1)]  # 0.25, 0.5
+    shaped = next(r for r in read_table(runs / "comparison" / "results.csv") if r["condition"] == "reward=shaped")
+    assert float(shaped["diff_final"]) == pytest.approx(sum(d) / 2)
+    # two pairs: the interval spans the two seeds' differences (see the worked test above);
+    # unpaired it would be [0, 0.75]
+    assert (float(shaped["diff_final_ci_low"]), float(shaped["diff_final_ci_high"])) == (
+        pytest.approx(min(d)), pytest.approx(max(d)))
+    assert float(shaped["diff_final_p"]) == pytest.approx(sign_flip_p(d, [0, 0]))
+    assert shaped["paired"] == "True" and "(2 seeds, paired by seed)" in res.stdout
+    assert "both paired by seed" in (runs / "comparison" / "results.tex").read_text()
+    shutil.rmtree(runs / "comparison")
+    shutil.rmtree(runs / "3")  # shaped seed 1: the pairs no longer match
+    res = run([str(runs), "--no-plots", "--baseline", "reward=sparse", "--paired"], script="compare.py")
+    errors = [line for line in res.stderr.splitlines() if "error" in line]
+    assert res.returncode == 2 and errors == [
+        "compare.py: error: --paired: 'reward=shaped' has seeds 0 but the baseline 'reward=sparse' has 0 1; "
+        "pairing needs the same seeds (or drop --paired)"], res.stderr[-1000:]
+    assert not (runs / "comparison").exists()
+    res = run([str(runs), "--paired"], script="compare.py")
+    assert res.returncode == 2 and "--paired pairs conditions with a baseline: give --baseline too" in res.stderr
 
 
 def test_compare_refuses_what_it_cannot_compare(multirun, tmp_path):

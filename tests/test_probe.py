@@ -56,6 +56,26 @@ def test_differences_from_a_baseline_are_the_csv_means_and_a_wrong_baseline_list
     res = probe(study, other.parent, "--defenders", 0, "--episodes", 1, "--baseline", "agent.policy_lr=7")
     errors = [line for line in res.stderr.splitlines() if line.startswith("probe: error:")]
     assert res.returncode == 2 and len(errors) == 1 and base in errors[0] and moved in errors[0], res.stderr[-1000:]
+    res = probe(study, other.parent, "--episodes", 1, "--baseline", "agent.policy_lr=0.0001", "--paired")
+    assert res.returncode == 2 and f"--paired: '{moved}' has seeds 0 but the baseline '{base}' has 0 1" in res.stderr
+    assert "s0: " not in res.stderr  # refused before any episode was played
+
+
+def test_paired_differences_pair_the_probed_seeds(study, tmp_path):
+    other = tmp_path / "other"
+    for seed in (0, 1):
+        res = run(TINY_SINGLE + ["agent.policy_lr=0.01", f"seed={seed}", f"hydra.run.dir={other}/s{seed}"])
+        assert res.returncode == 0, res.stderr[-2000:]
+    res = probe(study, other, "--defenders", 0, "--episodes", 4, "--baseline", "agent.policy_lr=0.0001",
+                "--paired", "--out", tmp_path / "p.csv")
+    assert res.returncode == 0, res.stderr[-2000:]
+    rate = {(r["condition"], int(r["seed"])): float(r["success_rate"]) for r in csv.DictReader(open(tmp_path / "p.csv"))}
+    base, = {c for c, _ in rate if "0.0001" in c}
+    moved, = {c for c, _ in rate if c != base}
+    d = [rate[(moved, s)] - rate[(base, s)] for s in (0, 1)]
+    assert "(2 seeds, paired by seed)" in res.stdout
+    # two pairs: the 95% interval is the two seeds' differences (tests/test_compare.py)
+    assert f"| {moved} | 2 | {sum(d) / 2:+.3f} | [{min(d):+.3f}, {max(d):+.3f}] |" in res.stdout
 
 
 def test_unfinished_runs_are_left_out_and_counted(study, tmp_path):
