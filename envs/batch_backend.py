@@ -134,6 +134,7 @@ class BatchVecEnv:
         self.steps = np.zeros(num_envs, int)
         self.touched = np.zeros((num_envs, 2), bool)
         self.off_court = np.zeros(num_envs, bool)
+        self._record = None  # step's substep records, reused
         template.env.close()
 
     # --- episodes --------------------------------------------------------------
@@ -196,15 +197,17 @@ class BatchVecEnv:
         if self.cfg.ball_out == "throw_in" and self.off_court.any():
             self._throw_in(np.flatnonzero(self.off_court))
         before = self._positions()
-        touch = np.zeros((n, 2), bool)
-        goal = np.zeros(n, bool)
-        own_goal = np.zeros(n, bool)
-        for _ in range(self.cfg.substeps):
-            self.batch.step(nstep=1, stage=_VEL)  # composer's legacy step: mj_step2 then mj_step1
-            touch |= self.sensordata[:, self.touch_cols] > 0
-            ball = self.geom_xpos[:, self.ball_geom]
-            goal |= _inside(ball, *self.away_goal)  # goal detectors retain substep detections
-            own_goal |= _inside(ball, *self.home_goal)
+        # all substeps in one call, recording each one's starting state; then the new state's
+        # position and velocity stages. Bit for bit what composer's legacy step (mj_step2, then
+        # mj_step1) leaves after every substep, read here from records 1.. and the final state.
+        self._record = self.batch.rollout(self.cfg.substeps, record=("sensordata", "geom_xpos"), out=self._record)
+        self.batch.forward(stage=_VEL)
+        touch = ((self._record["sensordata"][:, 1:, self.touch_cols] > 0).any(1)
+                 | (self.sensordata[:, self.touch_cols] > 0))
+        ball = self.geom_xpos[:, self.ball_geom]
+        path = np.concatenate([self._record["geom_xpos"][:, 1:, self.ball_geom], ball[:, None]], axis=1)
+        goal = _inside(path, *self.away_goal).any(1)  # goal detectors retain substep detections
+        own_goal = _inside(path, *self.home_goal).any(1)
         self.off_court = ~_inside(ball[:, :2], *self.field)  # the field detector: last substep only
         self.steps += 1
         events = combine(self.cfg, touch, self.touched, goal, own_goal, self.off_court.copy(), self.steps,
@@ -281,5 +284,5 @@ class BatchVecEnv:
 
 def _inside(p: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     d = len(lower)  # props.PositionDetector._is_in_zone: strict, over the detector's dims
-    return np.all((p[:, :d] > lower) & (p[:, :d] < upper), axis=1)
+    return np.all((p[..., :d] > lower) & (p[..., :d] < upper), axis=-1)
 
