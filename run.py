@@ -164,4 +164,7 @@ if __name__ == "__main__":
         if "-m" in sys.argv[1:] or "--multirun" in sys.argv[1:]:
             for sig in (signal.SIGTERM, signal.SIGINT):
                 signal.signal(sig, _stop_with_workers)
-        main()
+        try:
+            main()
+        except KeyboardInterrupt:  # Ctrl-C: a running run said where it stopped; no traceback
+            sys.exit(130)

@@ -25,6 +25,7 @@ from curriculum.experiment import ExperimentConfig
 from curriculum.promotion import Promotion
 from curriculum.restart import digest, full_config
 from curriculum.run_dir import CsvLog, RunDirError, read_rows, save_checkpoint, write_json
+from curriculum.stop import Stopped, StopSignals
 from curriculum.samplers import SAMPLERS, column_kinds
 from curriculum.scores import EpisodeScores
 from curriculum.stages import planned_episodes, scaled_stages, stage_sampler, stage_tasks
@@ -148,22 +149,32 @@ class Orchestrator:
     def run(self) -> dict:
         self.t0 = time.time() - self.state["wall"]
         status, reason = "finished", None
-        try:
-            while self.state["stage"] < len(self.stages):
-                self._run_stage(self.state["stage"])
-        except Pruned as e:
-            status, reason = "pruned", str(e)
-        except TrainingError as e:
-            status, reason = "failed", str(e)
-        finally:
-            for log in (self.metrics, self.evals, self.updates, self.curriculum):
-                log.close()
-            self.progress.close()
-        summary = self._summary(status)
-        if reason:
-            summary["reason"] = reason
-        write_json(self.run_dir / "summary.json", summary)
-        self.log.close(summary)
+        with StopSignals() as self.stop:
+            try:
+                while self.state["stage"] < len(self.stages):
+                    self._run_stage(self.state["stage"])
+            except Pruned as e:
+                status, reason = "pruned", str(e)
+            except TrainingError as e:
+                status, reason = "failed", str(e)
+            except Stopped as e:
+                status, reason = "stopped", str(e)
+            finally:
+                for log in (self.metrics, self.evals, self.updates, self.curriculum):
+                    log.close()
+                self.progress.close()
+            if status == "stopped":  # no summary: the run is unfinished, and resumes
+                self.log.stop()
+                print(f"stepwise: {reason}", file=sys.stderr, flush=True)
+                self.stop.deliver()  # end as the signal would have: its exit status, its handler
+                raise Stopped(reason)  # a handler that let the process live: the run still ends
+            summary = self._summary(status)
+            if reason:
+                summary["reason"] = reason
+            write_json(self.run_dir / "summary.json", summary)
+            self.log.close(summary)
+            if self.stop.signum:  # it came after the last step: the run is done, the signal still ends us
+                self.stop.deliver()
         if status == "failed":
             raise TrainingError(reason)
         return summary
@@ -256,12 +267,20 @@ class Orchestrator:
                 self.progress.message(f"stage '{name}' ended after {promo.count} episodes: rule "
                                       f"'{promoted}' (success {promo.success_rate():.1%} over the window)")
                 self._checkpoint(None, None, None, None, None)
-            elif st["episodes"] >= next_checkpoint:
+            elif st["episodes"] >= next_checkpoint or self.stop.signum:
                 self._checkpoint(env, obs, acc, length, promo, sampler, draw_rng, scores)
-                next_checkpoint += cfg.checkpoint_every
+                next_checkpoint += cfg.checkpoint_every * (st["episodes"] >= next_checkpoint)
+            if self.stop.signum:
+                self._stopped(env)
             self.progress.update(name, st["episodes"], promo.success_rate(),
                                  rate_steps / max(time.time() - rate_t0, 1e-9))
         env.close()
+
+    def _stopped(self, env) -> None:
+        where = (f"its checkpoint at episode {self.state['episodes']}" if hasattr(env, "state_dict")
+                 else "its last stage boundary (sim=composer environments are not checkpointed)")
+        raise Stopped(f"stopped by {self.stop.name} at episode {self.state['episodes']}; "
+                      f"python run.py resume={self.run_dir} (or the same multirun command) continues from {where}")
 
     @staticmethod
     def _draw(ids, sampler, rng, rehearse, own, total):

@@ -8,6 +8,7 @@ the same rows as they are written:
     log.update(row)         # one updates.csv row
     log.curriculum(row)     # one curriculum.csv row (a stage's task weights)
     log.close(summary)      # the run ended (finished, failed or pruned)
+    log.stop()              # the run was stopped by a signal and will resume: flush the view
 
 After a resume the orchestrator calls `rebuild(metrics, evals, updates, curriculum)` with the rows the
 checkpoint kept, so a view holds every row exactly once (no step written twice).
@@ -45,6 +46,8 @@ class Logger:
                 curriculum: List[Dict] = ()) -> None: ...
 
     def close(self, summary: Dict) -> None: ...
+
+    def stop(self) -> None: ...
 
 
 LOGGERS: Dict[str, type] = {"csv": Logger}

@@ -99,6 +99,9 @@ class TensorBoardLogger(Logger):
             self.curriculum(row)
         self.writer.flush()
 
+    def stop(self) -> None:
+        self.writer.flush()
+
     def close(self, summary: Dict) -> None:
         metrics = {f"result/{k}": float(summary[k]) for k in ("objective", "final_success_rate", "episodes")
                    if isinstance(summary.get(k), (int, float))}

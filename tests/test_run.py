@@ -141,6 +141,45 @@ def test_kill_and_resume_matches_the_uninterrupted_run_row_for_row(agent, logger
         assert "perf/env_steps_per_s" in tb or len(metrics) < 100
 
 
+LONG_STAGE = REINFORCE + ["curriculum.stages.one_defender.episodes=300", "checkpoint_every=1000"]
+
+
+@pytest.fixture(scope="module")
+def long_stage_run(tmp_path_factory):
+    return finished_run(tmp_path_factory, "long_stage", LONG_STAGE)[0]
+
+
+@pytest.mark.parametrize("signame,status", [("SIGTERM", -15), ("SIGINT", 130)])
+def test_sigterm_or_ctrl_c_stops_a_run_with_a_checkpoint_at_its_last_row_and_resume_matches(
+        signame, status, long_stage_run, tmp_path):
+    import signal
+    import time
+    out = tmp_path / "stopped"
+    env = {**os.environ, "MUJOCO_GL": "disable"}
+    # no scheduled mid-stage checkpoint (checkpoint_every=1000): resume finds the one the signal wrote
+    proc = subprocess.Popen([sys.executable, "run.py", *TINY, *LONG_STAGE, f"hydra.run.dir={out}"], cwd=ROOT,
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None and not (
+            (out / "metrics.csv").exists() and len(rows(out / "metrics.csv")) >= 40):  # well into stage 1
+        time.sleep(0.05)
+    proc.send_signal(getattr(signal, signame))
+    stderr = proc.communicate(timeout=60)[1]
+    assert proc.returncode == status, stderr[-2000:]
+    assert not (out / "summary.json").exists()
+    import torch
+    ck = torch.load(out / "checkpoints" / "last.pt", weights_only=False)
+    kept = len(rows(out / "metrics.csv"))
+    assert 40 <= kept < 310 and ck["mid_stage"] and ck["progress"]["episodes"] == kept  # nothing lost
+    assert f"stepwise: stopped by {signame} at episode {kept}; python run.py resume={out}" in stderr
+    assert "Traceback" not in stderr
+    res = run([f"resume={out}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert without_wall(rows(out / "metrics.csv")) == without_wall(rows(long_stage_run / "metrics.csv"))
+    assert rows(out / "updates.csv") == rows(long_stage_run / "updates.csv")
+    assert rows(out / "eval.csv") == rows(long_stage_run / "eval.csv")
+
+
 def snapshot(d: Path):
     return {p.relative_to(d): hashlib.sha256(p.read_bytes()).hexdigest() for p in d.rglob("*") if p.is_file()}
 

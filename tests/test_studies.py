@@ -416,6 +416,10 @@ def test_sigterm_to_a_joblib_study_stops_its_workers_and_the_study_resumes(tmp_p
     sizes = {p: p.stat().st_size for p in tmp_path.glob("*/metrics.csv")}
     time.sleep(2)
     assert sizes == {p: p.stat().st_size for p in tmp_path.glob("*/metrics.csv")}  # nobody writes on
+    import torch
+    for metrics in tmp_path.glob("*/metrics.csv"):  # each worker checkpointed at its last row: nothing lost
+        ck = torch.load(metrics.parent / "checkpoints" / "last.pt", weights_only=False)
+        assert ck["progress"]["episodes"] == len(list(csv.DictReader(open(metrics)))) < 400
     res = subprocess.run(args, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-2000:]
     logs = "".join(p.read_text() for p in tmp_path.glob("*/run.log"))
