@@ -8,8 +8,10 @@
 # at a time: finished jobs skip, interrupted ones resume, and a job another lane is running is
 # left to it (the run directory's lock), so no core idles at a study's end. Every $EVERY
 # seconds (default 900), and once at the end, every study is published back with --resumable,
-# so what a sitting leaves behind is at most that old; at the end each study's status is printed. RESULTS (default docs/results) is where
-# published studies live, RUNS (default runs/studies) where their run directories go.
+# so what a sitting leaves behind is at most that old; at the end each study's status is printed.
+# SIGTERM or Ctrl-C stops it cleanly: each running job checkpoints at its last row, then every
+# study is published (exit status 143). RESULTS (default docs/results) is where published studies
+# live, RUNS (default runs/studies) where their run directories go.
 set -u
 RESULTS=${RESULTS:-docs/results}
 RUNS=${RUNS:-runs/studies}
@@ -44,6 +46,23 @@ lane() {
 studies "$@" | while read -r name study; do
     [ ! -d "$RESULTS/$name" ] || $PY -m results.restore "$RESULTS/$name" "$RUNS/$study" < /dev/null
 done
+stop_publisher() {
+    kill -STOP $publisher 2> /dev/null; pkill -P $publisher; kill -KILL $publisher 2> /dev/null  # and its sleep, which holds stdout
+}
+
+stop_all() {  # SIGTERM or Ctrl-C: no lane starts another job, every running job checkpoints at its
+    # last row and ends (README, "Stopping"), and then what they left is published, as at the end
+    trap '' TERM INT
+    kill -TERM "${lanes[@]}" 2> /dev/null
+    pkill -TERM -g "$pgid" -f 'run\.py' 2> /dev/null
+    while pgrep -g "$pgid" -f 'run\.py' > /dev/null; do sleep 1; done
+    stop_publisher
+    publish_all "$@"
+    echo "continue_studies.sh: stopped; the same command continues every study"
+    exit 143
+}
+
+pgid=$(ps -o pgid= $$ | tr -d ' ')
 (while sleep "$EVERY"; do publish_all "$@"; done) &
 publisher=$!
 lanes=()
@@ -51,11 +70,12 @@ for _ in $(seq "$LANES"); do
     lane "$@" &
     lanes+=($!)
 done
+trap 'stop_all "$@"' TERM INT
 status=0
 for pid in "${lanes[@]}"; do
     wait "$pid" || status=1
 done
-kill -STOP $publisher; pkill -P $publisher; kill -KILL $publisher  # with its sleep, which holds stdout
+stop_publisher
 publish_all "$@"
 for spec in "$@"; do  # where every study stands now (python -m results.status)
     IFS=: read -r _ study overrides <<< "$spec"

@@ -277,6 +277,40 @@ def test_continue_studies_runs_publishes_and_on_a_new_machine_skips_what_is_done
         assert digests(tmp_path / "second" / "paper_env2" / job.name) == digests(job)  # restored, then skipped
 
 
+def test_sigterm_to_continue_studies_checkpoints_each_running_job_at_its_last_row_and_publishes_it(tmp_path):
+    import signal
+    import time
+    import torch
+    script = ROOT / "results" / "continue_studies.sh"
+    long = {"curriculum.stages.train.episodes=12": "curriculum.stages.train.episodes=400",
+            "eval.every=4": "eval.every=100", "checkpoint_every=4": "checkpoint_every=1000"}
+    spec = "tiny:" + ":".join(["paper_env2", *[long.get(a, a) for a in STUDY[2:]], "seed=0,1"])
+    env = {**os.environ, "RESULTS": str(tmp_path / "published"), "RUNS": str(tmp_path / "runs"),
+           "PY": sys.executable, "MUJOCO_GL": "disable"}
+    proc = subprocess.Popen([str(script), spec], cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    metrics = lambda: list((tmp_path / "runs" / "paper_env2").glob("*seed=*/metrics.csv"))
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None and not (
+            len(metrics()) == 2 and all(len(rows(m)) >= 20 for m in metrics())):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)  # to the script alone: it stops its lanes' runs itself
+    out = proc.communicate(timeout=120)[0]
+    assert proc.returncode == 143, out[-2000:]
+    assert "continue_studies.sh: stopped; the same command continues every study" in out
+    published = sorted((tmp_path / "published" / "tiny").glob("*seed=*"))
+    assert len(published) == 2
+    for job in published:  # each run's own directory and its published copy end at its checkpoint
+        own = tmp_path / "runs" / "paper_env2" / job.name
+        ck = torch.load(job / "checkpoints" / "last.pt", weights_only=False)
+        kept = len(rows(own / "metrics.csv"))
+        assert 20 <= kept < 400 and ck["progress"]["episodes"] == kept and ck["mid_stage"]
+        assert (job / "checkpoints" / "last.pt").read_bytes() == (own / "checkpoints" / "last.pt").read_bytes()
+        assert not (own / "summary.json").exists()
+    alive = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True).stdout.split()
+    assert not alive, f"processes still running: {alive}"
+
+
 def test_a_study_whose_config_changed_refuses_the_old_job_and_keeps_its_files(tmp_path):
     sweep = tmp_path / "study"
     res = run([*STUDY, "seed=0", f"hydra.sweep.dir={sweep}"])
