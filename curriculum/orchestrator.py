@@ -25,10 +25,10 @@ from curriculum.experiment import ExperimentConfig
 from curriculum.promotion import Promotion
 from curriculum.restart import digest, full_config
 from curriculum.run_dir import CsvLog, RunDirError, read_rows, save_checkpoint, write_json
-from curriculum.stop import Stopped, StopSignals
 from curriculum.samplers import SAMPLERS, column_kinds
 from curriculum.scores import EpisodeScores
 from curriculum.stages import planned_episodes, scaled_stages, stage_sampler, stage_tasks
+from curriculum.stop import Stopped, StopSignals
 from envs import layout, make_vec_env
 from envs.config import model_config
 from loggers import make_logger
