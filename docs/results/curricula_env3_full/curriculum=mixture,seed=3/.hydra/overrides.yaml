@@ -1,0 +1,5 @@
+- curriculum=mixture
+- seed=3
+- +experiment=curricula_env3
+- sim.nthread=1
+- progress=False

@@ -1,0 +1,5 @@
+- curriculum=mixture
+- seed=4
+- +experiment=curricula_env3
+- sim.nthread=1
+- progress=False
