@@ -269,7 +269,7 @@ class Orchestrator:
                 self._checkpoint(None, None, None, None, None)
             elif st["episodes"] >= next_checkpoint or self.stop.signum:
                 self._checkpoint(env, obs, acc, length, promo, sampler, draw_rng, scores)
-                next_checkpoint += cfg.checkpoint_every * (st["episodes"] >= next_checkpoint)
+                next_checkpoint += cfg.checkpoint_every  # a stop's checkpoint ends the run: no next one
             if self.stop.signum:
                 self._stopped(env)
             self.progress.update(name, st["episodes"], promo.success_rate(),

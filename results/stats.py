@@ -95,13 +95,7 @@ def paired_difference_ci(a, b, n_boot: int = 10_000, level: float = 0.95, seed: 
     """mean(a - b) over pairs (a[i], b[i] share a seed) and its percentile bootstrap interval,
     resampling the pairs: what the two conditions share per seed cancels out of the interval."""
     d = np.asarray(a, float) - np.asarray(b, float)
-    if len(d) == 1:
-        return float(d[0]), float(d[0]), float(d[0])
-    rng = np.random.default_rng(seed)
-    boot = d[rng.integers(0, len(d), size=(n_boot, len(d)))].mean(1)
-    alpha = (1.0 - level) / 2
-    lo, hi = np.quantile(boot, [alpha, 1 - alpha])
-    return float(d.mean()), float(lo), float(hi)
+    return (float(d.mean()), *bootstrap_ci(d, n_boot=n_boot, level=level, seed=seed))
 
 
 def sign_flip_p(a, b, n_perm: int = 10_000, seed: int = 0) -> float:
