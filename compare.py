@@ -14,8 +14,9 @@ from results import CompareError, latex, per_run, plots, table, tasks
 from results.load import check_same_task, find_runs, label_conditions
 
 NOTES = """\
-final success: the last evaluation's success rate on the final task (or, with evaluation off,
-training success over the final stage's window); 95% CI: percentile bootstrap of the mean over
+final success: the last evaluation's success rate on the final task (with --final-evals K, the
+mean of each run's last K evaluations, or all it has if fewer: steadier than one; with evaluation
+off, training success over the final stage's window); 95% CI: percentile bootstrap of the mean over
 seeds; IQM: interquartile mean; episodes to {level:g}: total training episodes (curriculum included)
 at the first evaluation reaching {level:g}, median over seeds, runs that never reach it count as
 never; AUC: area under the evaluation success curve over total episodes, divided by its length;
@@ -49,6 +50,8 @@ def main(argv=None) -> int:
                    help="also success at the last evaluation within the first E final-stage episodes, "
                         "and its difference with --baseline (curricula of unequal final stages compared "
                         "on the paper's axis)")
+    p.add_argument("--final-evals", type=int, default=1, metavar="K",
+                   help="final success is each run's mean over its last K evaluations (1: the last one)")
     p.add_argument("--by-task", type=int, metavar="N",
                    help="also training success per task (each run's last N episodes of it): tasks.md, tasks.csv")
     p.add_argument("--per-run", type=int, metavar="N",
@@ -64,7 +67,8 @@ def main(argv=None) -> int:
             raise CompareError("--bootstrap, --smooth and --permutations must be >= 1")
         if args.at_final_stage is not None and args.at_final_stage < 1:
             raise CompareError(f"--at-final-stage={args.at_final_stage}: must be >= 1")
-        for name, value in (("--by-task", args.by_task), ("--per-run", args.per_run)):
+        for name, value in (("--by-task", args.by_task), ("--per-run", args.per_run),
+                            ("--final-evals", args.final_evals)):
             if value is not None and value < 1:
                 raise CompareError(f"{name}={value}: must be >= 1")
         if args.paired and not args.baseline:
@@ -73,7 +77,7 @@ def main(argv=None) -> int:
         if not args.mixed_tasks:
             check_same_task(runs)
         keys = label_conditions(runs)
-        rows = table.build(runs, args.level, args.bootstrap, args.at_final_stage)
+        rows = table.build(runs, args.level, args.bootstrap, args.at_final_stage, args.final_evals)
         base = (table.add_differences(rows, args.baseline, args.bootstrap, args.permutations, args.paired)
                 if args.baseline else None)
         out = Path(args.out) if args.out else Path(args.dirs[0]) / "comparison"

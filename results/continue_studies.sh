@@ -65,6 +65,7 @@ stop_all() {  # SIGTERM or Ctrl-C: no lane starts another job, every running job
 pgid=$(ps -o pgid= $$ | tr -d ' ')
 (while sleep "$EVERY"; do publish_all "$@"; done) &
 publisher=$!
+disown $publisher  # it is killed at the end; no "Killed" line from bash's job table
 lanes=()
 for _ in $(seq "$LANES"); do
     lane "$@" &

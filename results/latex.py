@@ -34,7 +34,8 @@ def latex(rows: List[dict], level: float, base: dict = None, at: int = None) -> 
     head = ["Condition", "Seeds", "Final success [95\\% CI]", "IQM", f"Episodes to {level:g}", "AUC"]
     head += [f"Success at final-stage {at}"] if at else []
     for name in diffs:
-        head += [escape(DIFF_HEADS[name].format(at=at)).replace("Δ", "$\\Delta$") + " [95\\% CI]", "$p$"]
+        head += [escape(DIFF_HEADS[name].format(at=at, final="final success")).replace("Δ", "$\\Delta$")
+                 + " [95\\% CI]", "$p$"]
     lines = ["% compare.py's results.tex; needs \\usepackage{booktabs}",
              *[f"% left out: {escape(r['condition'])} ({r['status']}, {r['seeds']} seeds)"
                for r in rows if r["status"] != "finished"],
@@ -56,7 +57,9 @@ def latex(rows: List[dict], level: float, base: dict = None, at: int = None) -> 
                           f"${r[f'diff_{name}_p']:.3f}$"]
         lines.append(" & ".join(cells) + " \\\\")
     seeds = sorted({r["seeds"] for r in finished})
-    caption = (f"Final success on the final task: mean over seeds ({', '.join(map(str, seeds)) or 'none'} per "
+    last = finished[0]["final_evals"] if finished else 1
+    each = f" (each run's mean over its last {last} evaluations)" if last > 1 else ""
+    caption = (f"Final success on the final task{each}: mean over seeds ({', '.join(map(str, seeds)) or 'none'} per "
                f"condition) with a 95\\% bootstrap interval; IQM, interquartile mean; episodes to {level:g}, median "
                "total training episodes at the first evaluation reaching it; AUC, area under the evaluation "
                "success curve over its episodes.")

@@ -16,16 +16,16 @@ from results.stats import (bootstrap_ci, difference_ci, episodes_to_level, iqm, 
 STATUS_ORDER = ("finished", "unfinished", "pruned", "failed")
 
 
-def run_numbers(run: Run, level: float, at: int = None) -> Dict[str, float]:
-    """A run's final success (its last evaluation, else training success over the final stage's
-    window), episodes to `level`, normalised AUC, success after `at` final-stage episodes, env
-    steps and wall time."""
+def run_numbers(run: Run, level: float, at: int = None, final_evals: int = 1) -> Dict[str, float]:
+    """A run's final success (the mean of its last `final_evals` evaluations, or all it has if fewer;
+    without any, training success over the final stage's window), episodes to `level`,
+    normalised AUC, success after `at` final-stage episodes, env steps and wall time."""
     episodes = [e["episode"] for e in run.evals]
     rates = [e["success_rate"] for e in run.evals]
     last = run.metrics()[-1] if run.summary is None and run.metrics() else {}
     s = run.summary or {}
     if rates:
-        final, source = rates[-1], "eval"
+        final, source = float(np.mean(rates[-final_evals:])), "eval"
     else:
         final, source = s.get("final_success_rate", float("nan")), "train"
     return {"final": float(final), "source": source, "to_level": episodes_to_level(episodes, rates, level),
@@ -37,15 +37,16 @@ def run_numbers(run: Run, level: float, at: int = None) -> Dict[str, float]:
             "wall": float(s.get("wall_seconds", last.get("wall_seconds", 0)))}
 
 
-def build(runs: List[Run], level: float, n_boot: int, at: int = None) -> List[dict]:
-    """One row per (condition, status); `at`: also success after that many final-stage episodes."""
+def build(runs: List[Run], level: float, n_boot: int, at: int = None, final_evals: int = 1) -> List[dict]:
+    """One row per (condition, status); `at`: also success after that many final-stage episodes;
+    `final_evals`: final success is each run's mean over its last that many evaluations."""
     groups: Dict[tuple, List[Run]] = {}
     for r in runs:
         groups.setdefault((r.condition, r.status), []).append(r)
     rows = []
     for (condition, status), members in sorted(groups.items(),
                                                key=lambda kv: (kv[0][0], STATUS_ORDER.index(kv[0][1]))):
-        nums = [run_numbers(r, level, at) for r in members]
+        nums = [run_numbers(r, level, at, final_evals) for r in members]
         final = np.array([n["final"] for n in nums])
         lo, hi = bootstrap_ci(final, n_boot=n_boot)
         reached = [n["to_level"] for n in nums if math.isfinite(n["to_level"])]
@@ -53,7 +54,7 @@ def build(runs: List[Run], level: float, n_boot: int, at: int = None) -> List[di
             "condition": condition, "status": status, "seeds": len(members),
             "final_success_mean": float(final.mean()), "final_success_ci_low": lo, "final_success_ci_high": hi,
             "final_success_iqm": iqm(final),
-            "final_success_source": "/".join(sorted({n["source"] for n in nums})),
+            "final_success_source": "/".join(sorted({n["source"] for n in nums})), "final_evals": final_evals,
             f"episodes_to_{level:g}_median": float(np.median([n["to_level"] for n in nums])),
             f"reached_{level:g}": f"{len(reached)}/{len(members)}",
             "auc": float(np.nanmean([n["auc"] for n in nums])) if any(np.isfinite(n["auc"]) for n in nums)
@@ -73,7 +74,7 @@ def build(runs: List[Run], level: float, n_boot: int, at: int = None) -> List[di
 
 
 DIFF_METRICS = (("final", "_final"), ("auc", "_auc"), ("at_final_stage", "_at_final_stage"))
-DIFF_HEADS = {"final": "Δ final success", "auc": "Δ AUC", "at_final_stage": "Δ success at final-stage {at}"}
+DIFF_HEADS = {"final": "Δ {final}", "auc": "Δ AUC", "at_final_stage": "Δ success at final-stage {at}"}
 
 
 def diff_metrics(rows: List[dict]):
@@ -139,7 +140,8 @@ def seed_pairs(a: dict, b: dict):
 
 def differences_markdown(rows: List[dict], base: dict, at: int = None) -> str:
     names = [n for n, _ in diff_metrics([base])]
-    head = ["condition", "seeds"] + [c for n in names for c in (DIFF_HEADS[n].format(at=at), "95% CI", "p")]
+    head = ["condition", "seeds"] + [c for n in names
+                                     for c in (DIFF_HEADS[n].format(at=at, final=final_head(rows)), "95% CI", "p")]
     paired = ", paired by seed" if base.get("_paired") else ""
     lines = [f"Differences from the baseline `{base['condition']}` ({base['seeds']} seeds{paired}):", "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -171,8 +173,13 @@ def _cell(key: str, value) -> str:
     return f"{value:.1f}"
 
 
+def final_head(rows: List[dict]) -> str:
+    last = rows[0]["final_evals"] if rows else 1
+    return "final success" + (f", last {last} evaluations" if last > 1 else "")
+
+
 def markdown(rows: List[dict], level: float, at: int = None) -> str:
-    head = ["condition", "status", "seeds", "final success (mean)", "95% CI", "IQM",
+    head = ["condition", "status", "seeds", f"{final_head(rows)} (mean)", "95% CI", "IQM",
             f"episodes to {level:g} (median)", f"reached {level:g}", "AUC"]
     head += [f"success at final-stage {at}"] if at else []
     head += ["episodes", "env steps", "wall min"]

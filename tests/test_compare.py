@@ -330,3 +330,30 @@ def test_per_run_and_by_task_rows_from_a_scripted_run(multirun, tmp_path):
     assert "runs.md" in res.stdout and "tasks.md" in res.stdout
     res = run([str(tmp_path / "runs"), "--per-run", "0"], script="compare.py")
     assert res.returncode == 2 and "--per-run=0: must be >= 1" in res.stderr
+
+
+def test_final_evals_averages_each_runs_last_k_evaluations(multirun, tmp_path):
+    one = tmp_path / "runs" / "0"
+    shutil.copytree(multirun / "0", one)
+    evals = read_table(one / "eval.csv")
+    for e, rate in zip(evals, (0.5, 0.25)):
+        e["success_rate"] = rate
+    write_csv(one / "eval.csv", list(evals[0]), evals)
+
+    def final(*flags):
+        out = tmp_path / f"cmp{len(flags)}{flags[-1] if flags else ''}"
+        res = run([str(tmp_path / "runs"), "--no-plots", "--bootstrap", "100", "--out", str(out), *flags],
+                  script="compare.py")
+        assert res.returncode == 0, res.stderr[-2000:]
+        (row,) = read_table(out / "results.csv")
+        text = (out / "results.md").read_text() + (out / "results.tex").read_text()
+        return float(row["final_success_mean"]), int(row["final_evals"]), text
+
+    assert final()[:2] == (0.25, 1)  # the last evaluation alone
+    value, k, md = final("--final-evals", "2")
+    assert (value, k) == (0.375, 2) and "final success, last 2 evaluations (mean)" in md
+    assert "each run's mean over its last 2 evaluations" in md  # results.tex's caption
+    assert "last 1 evaluation" not in final()[2]
+    assert final("--final-evals", "5")[0] == 0.375  # a run with fewer evaluations: all it has
+    res = run([str(tmp_path / "runs"), "--final-evals", "0"], script="compare.py")
+    assert res.returncode == 2 and "--final-evals=0: must be >= 1" in res.stderr

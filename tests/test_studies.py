@@ -298,6 +298,7 @@ def test_sigterm_to_continue_studies_checkpoints_each_running_job_at_its_last_ro
     out = proc.communicate(timeout=120)[0]
     assert proc.returncode == 143, out[-2000:]
     assert "continue_studies.sh: stopped; the same command continues every study" in out
+    assert "Killed" not in out  # the publisher is disowned: bash reports nothing when it is killed
     published = sorted((tmp_path / "published" / "tiny").glob("*seed=*"))
     assert len(published) == 2
     for job in published:  # each run's own directory and its published copy end at its checkpoint

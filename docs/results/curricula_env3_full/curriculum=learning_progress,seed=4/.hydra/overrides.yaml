@@ -1,0 +1,5 @@
+- curriculum=learning_progress
+- seed=4
+- +experiment=curricula_env3
+- sim.nthread=1
+- progress=False
