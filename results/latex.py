@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 from typing import List
 
-from results.table import DIFF_HEADS, diff_metrics
+from results.table import DIFF_HEADS, diff_metrics, final_evals
 
 SPECIAL = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_",
            "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}", "^": r"\textasciicircum{}",
@@ -57,7 +57,7 @@ def latex(rows: List[dict], level: float, base: dict = None, at: int = None) -> 
                           f"${r[f'diff_{name}_p']:.3f}$"]
         lines.append(" & ".join(cells) + " \\\\")
     seeds = sorted({r["seeds"] for r in finished})
-    last = finished[0]["final_evals"] if finished else 1
+    last = final_evals(finished)
     each = f" (each run's mean over its last {last} evaluations)" if last > 1 else ""
     caption = (f"Final success on the final task{each}: mean over seeds ({', '.join(map(str, seeds)) or 'none'} per "
                f"condition) with a 95\\% bootstrap interval; IQM, interquartile mean; episodes to {level:g}, median "

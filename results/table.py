@@ -173,8 +173,13 @@ def _cell(key: str, value) -> str:
     return f"{value:.1f}"
 
 
+def final_evals(rows: List[dict]) -> int:
+    """How many of each run's last evaluations the rows' final success averages (one build, one K)."""
+    return rows[0]["final_evals"] if rows else 1
+
+
 def final_head(rows: List[dict]) -> str:
-    last = rows[0]["final_evals"] if rows else 1
+    last = final_evals(rows)
     return "final success" + (f", last {last} evaluations" if last > 1 else "")
 
 

@@ -349,11 +349,11 @@ def test_final_evals_averages_each_runs_last_k_evaluations(multirun, tmp_path):
         text = (out / "results.md").read_text() + (out / "results.tex").read_text()
         return float(row["final_success_mean"]), int(row["final_evals"]), text
 
-    assert final()[:2] == (0.25, 1)  # the last evaluation alone
+    value, k, md = final()
+    assert (value, k) == (0.25, 1) and "last 1 evaluation" not in md  # the last evaluation alone
     value, k, md = final("--final-evals", "2")
     assert (value, k) == (0.375, 2) and "final success, last 2 evaluations (mean)" in md
     assert "each run's mean over its last 2 evaluations" in md  # results.tex's caption
-    assert "last 1 evaluation" not in final()[2]
     assert final("--final-evals", "5")[0] == 0.375  # a run with fewer evaluations: all it has
     res = run([str(tmp_path / "runs"), "--final-evals", "0"], script="compare.py")
     assert res.returncode == 2 and "--final-evals=0: must be >= 1" in res.stderr
