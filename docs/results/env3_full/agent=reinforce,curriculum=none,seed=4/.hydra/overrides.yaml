@@ -1,0 +1,6 @@
+- curriculum=none
+- agent=reinforce
+- seed=4
+- +experiment=paper_env3
+- sim.nthread=1
+- progress=False
