@@ -1,0 +1,6 @@
+- curriculum=three_stage
+- agent=reinforce
+- seed=4
+- +experiment=paper_env3
+- sim.nthread=1
+- progress=False
