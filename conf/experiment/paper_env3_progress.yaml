@@ -3,7 +3,7 @@
 # defender curriculum still buy anything when the reward guides the pass? PPO, 5 seeds, both
 # curricula 30000 episodes in all.
 #   python run.py -m +experiment=paper_env3_progress   # run it again to continue it
-#   python compare.py runs/studies/paper_env3_progress --level 0.1 --baseline curriculum=none --at-final-stage 2500
+#   python compare.py runs/studies/paper_env3_progress --level 0.5 --baseline curriculum=none --at-final-stage 2500
 defaults:
   - override /env: env3
   - override /reward: progress

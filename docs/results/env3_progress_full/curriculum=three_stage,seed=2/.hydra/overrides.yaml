@@ -1,0 +1,5 @@
+- curriculum=three_stage
+- seed=2
+- +experiment=paper_env3_progress
+- sim.nthread=1
+- progress=False
