@@ -23,9 +23,12 @@ from omegaconf import OmegaConf  # noqa: E402
 
 from curriculum.experiment import ExperimentConfig, register_schema, saved_config, validate  # noqa: E402
 from curriculum.orchestrator import Orchestrator, TrainingError  # noqa: E402
+from curriculum import provenance  # noqa: E402
+from curriculum.rerun import after as explain_after, before as explain_before  # noqa: E402
 from curriculum.rerun import check_unused, prepare, rerun_config  # noqa: E402
 from curriculum.restart import previous  # noqa: E402
-from curriculum.run_dir import RunDirBusy, RunDirError, claimed, load_checkpoint  # noqa: E402
+from curriculum.checkpoint import layout_of, load as load_checkpoint  # noqa: E402
+from curriculum.run_dir import RunDirBusy, RunDirError, claimed  # noqa: E402
 from curriculum.stages import check_stage_keys  # noqa: E402
 from config_error import ConfigError  # noqa: E402
 
@@ -46,10 +49,12 @@ def train(cfg: ExperimentConfig, run_dir: Path, checkpoint=None, report=None) ->
 def resume_run(run_dir: str) -> float:
     path = Path(run_dir)
     load_checkpoint(path)  # fails first, and clearly, on a missing dir or a bad checkpoint
+    cfg = saved_config(path, f"resume={run_dir}")
+    layout = layout_of(cfg.env.max_defenders, cfg.env.history_obs)
+    load_checkpoint(path, layout)  # written for this run's observations, before the lock is taken
     with claimed(path) as claim:
         claim.keep_hydra_files()
-        checkpoint = load_checkpoint(path)  # the holder may have written a newer one meanwhile
-        cfg = saved_config(path, f"resume={run_dir}")
+        checkpoint = load_checkpoint(path, layout)  # the holder may have written a newer one meanwhile
         # a sweep's trial was told its end by the sweeper, so a resumed run reports to nobody
         return float(train(cfg, path, checkpoint=checkpoint)["objective"])
 
@@ -58,11 +63,16 @@ def rerun(source: str, overrides) -> float:
     cfg, out = rerun_config(source, overrides)
     validate(cfg)
     out.mkdir(parents=True, exist_ok=True)
+    here = provenance.collect(cfg.sim.nthread, cfg.sim.torch_threads)
     with claimed(out):  # two reruns given one hydra.run.dir: the second stops before writing
         check_unused(out)  # checked again: another rerun may have got there first
         prepare(cfg, out, source, overrides)
-        print(f"stepwise: rerunning {source} into {out}", file=sys.stderr)
-        return float(train(cfg, out)["objective"])
+        for line in [f"stepwise: rerunning {source} into {out}", *explain_before(Path(source), here)]:
+            print(line, file=sys.stderr)
+        objective = float(train(cfg, out)["objective"])
+    for line in explain_after(Path(source), out):
+        print(line, file=sys.stderr)
+    return objective
 
 
 def sweep_job(cfg: ExperimentConfig, run_dir: Path) -> float:

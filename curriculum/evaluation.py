@@ -37,8 +37,9 @@ def saved_policy(run_dir: Path, checkpoint: Path = None, defenders: int = None):
     Bad input raises RunDirError or ConfigError with one line."""
     from agents import make_agent
     from config_error import ConfigError
+    from curriculum.checkpoint import CHECKPOINT, layout_of, read as read_checkpoint
     from curriculum.experiment import saved_config, validate
-    from curriculum.run_dir import CHECKPOINT, RunDirError, read_checkpoint
+    from curriculum.run_dir import RunDirError
     from curriculum.stages import stage_tasks
     from envs import layout
 
@@ -46,13 +47,14 @@ def saved_policy(run_dir: Path, checkpoint: Path = None, defenders: int = None):
     if not run_dir.is_dir():
         raise RunDirError(f"{run_dir}: no such run directory")
     cfg = validate(saved_config(run_dir, str(run_dir)))
+    wanted = layout_of(cfg.env.max_defenders, cfg.env.history_obs)
     if checkpoint is None:
         if not (run_dir / CHECKPOINT).exists():
             raise RunDirError(f"{run_dir}: no {CHECKPOINT} (results.publish drops finished runs' checkpoints; "
                               "use the study's own run directories, or give a checkpoint)")
-        state = read_checkpoint(run_dir / CHECKPOINT, str(run_dir))
+        state = read_checkpoint(run_dir / CHECKPOINT, str(run_dir), wanted)
     else:
-        state = read_checkpoint(Path(checkpoint), f"--checkpoint {checkpoint}")
+        state = read_checkpoint(Path(checkpoint), f"--checkpoint {checkpoint}", wanted)
     name, last = list(cfg.curriculum.stages.items())[-1]
     env = stage_tasks(cfg.env, last, name)[-1].env
     if defenders is not None:

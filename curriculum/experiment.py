@@ -97,11 +97,11 @@ def saved_node(run_dir: Path, where: str):
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
-    from curriculum.run_dir import RunDirError
+    from curriculum.run_dir import CONFIG_BYTES, RunDirError, inside
     saved = Path(run_dir) / ".hydra" / "config.yaml"
     if not saved.exists():
         raise RunDirError(f"{where}: {saved} is missing, so the run's config is unknown")
-    config = OmegaConf.load(saved)
+    config = load_yaml(inside(saved, run_dir, where, CONFIG_BYTES), where)
     fill_introduced(config)
     try:
         return OmegaConf.merge(OmegaConf.structured(ExperimentConfig), config)
@@ -109,6 +109,23 @@ def saved_node(run_dir: Path, where: str):
         key = getattr(e, "full_key", None) or "?"
         raise ConfigError(f"{where}: its config has {key}, which this version of stepwise does not "
                           f"know; remove it from a copy of {saved} if the run did not depend on it") from None
+
+
+def load_yaml(path: Path, where: str):
+    """A config file as an OmegaConf mapping. OmegaConf's loader is YAML's safe loader (no tags
+    that build objects); a file that is not a mapping of options is one RunDirError."""
+    import yaml
+    from omegaconf import DictConfig, OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    from curriculum.run_dir import RunDirError
+    try:
+        config = OmegaConf.load(path)
+    except (yaml.YAMLError, OmegaConfBaseException, UnicodeDecodeError) as e:
+        raise RunDirError(f"{where}: {path} is not a valid config file ({str(e).splitlines()[0][:120]})") from None
+    if not isinstance(config, DictConfig):
+        raise RunDirError(f"{where}: {path} is not a mapping of options")
+    return config
 
 
 def saved_config(run_dir: Path, where: str) -> ExperimentConfig:

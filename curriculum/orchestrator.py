@@ -24,7 +24,8 @@ from curriculum.evaluation import play_episodes
 from curriculum.experiment import ExperimentConfig
 from curriculum.promotion import Promotion
 from curriculum.restart import digest, full_config
-from curriculum.run_dir import CsvLog, RunDirError, read_rows, save_checkpoint, write_json
+from curriculum import checkpoint as checkpoints, provenance
+from curriculum.run_dir import CsvLog, RunDirError, read_rows, write_json
 from curriculum.samplers import SAMPLERS, column_kinds
 from curriculum.scores import EpisodeScores
 from curriculum.stages import planned_episodes, scaled_stages, stage_sampler, stage_tasks
@@ -34,7 +35,6 @@ from envs.config import model_config
 from loggers import make_logger
 from rewards import Reward, RewardConfig, TaskRewards
 
-CHECKPOINT_FORMAT = 3  # 2: agents behind agents/base.py; 3: history observations, per-column ObsNorm
 CURRICULUM_COLUMNS = ["row", "episode", "stage", "stage_name", "sampler", "rehearse"]  # + per task
 EVAL_COLUMNS = ["eval", "episode", "stage", "stage_name", "final_stage_episode", "env_steps", "sim_seconds",
                 "success_rate", "mean_return", "mean_length"]
@@ -117,10 +117,11 @@ class Orchestrator:
         self.state = dict(stage=0, episodes=0, env_steps=0, sim_seconds=0.0, evals=0, updates=0, wall=0.0,
                           stage_log=[], last_eval=None, final_window=[], curriculum_rows=0)
         self.resume_point = None  # a mid-stage checkpoint, consumed by the first _run_stage
-        if checkpoint is not None:  # from curriculum.run_dir.load_checkpoint
-            if checkpoint.get("format") != CHECKPOINT_FORMAT:
-                raise RunDirError(f"resume={self.run_dir}: the checkpoint has format "
-                                  f"{checkpoint.get('format')}, this version reads {CHECKPOINT_FORMAT}")
+        self.layout = checkpoints.layout_of(cfg.env.max_defenders, cfg.env.history_obs)
+        if checkpoint is not None:  # read and checked by curriculum.checkpoint
+            if checkpoint["layout"] != self.layout:
+                raise RunDirError(f"resume={self.run_dir}: {self.run_dir / checkpoints.CHECKPOINT} was written for "
+                                  f"observation layout {checkpoint['layout']}, and this run's is {self.layout}")
             self.agent.load_state_dict(checkpoint["agent"])
             self.state = checkpoint["progress"]
             if checkpoint["mid_stage"]:
@@ -128,6 +129,8 @@ class Orchestrator:
                     raise RunDirError(f"resume={self.run_dir}: the run used sim=composer, whose "
                                       "environments are not checkpointed; resume needs sim=batch")
                 self.resume_point = checkpoint
+        self.provenance = provenance.record(self.run_dir, cfg.sim.nthread, cfg.sim.torch_threads,
+                                            resumed=checkpoint is not None)
         # rows the checkpoint accounts for are kept; later ones are replayed (0 on a fresh run)
         self.metrics = CsvLog(self.run_dir / "metrics.csv", self.columns, keep_rows=self.state["episodes"])
         self.evals = CsvLog(self.run_dir / "eval.csv", EVAL_COLUMNS, keep_rows=self.state["evals"])
@@ -367,8 +370,8 @@ class Orchestrator:
         for log in (self.metrics, self.evals, self.updates, self.curriculum):
             log.flush()
         self.state["wall"] = time.time() - self.t0
-        save_checkpoint(self.run_dir, {
-            "format": CHECKPOINT_FORMAT, "progress": self.state, "agent": self.agent.state_dict(),
+        checkpoints.save(self.run_dir, {
+            "progress": self.state, "agent": self.agent.state_dict(), "layout": self.layout,
             "config": full_config(self.cfg), "config_digest": self.digest,
             "env": env.state_dict() if hasattr(env, "state_dict") else None,
             "obs": obs, "acc": acc, "length": length, "promotion": None if promo is None else promo.state_dict(),
@@ -393,7 +396,8 @@ class Orchestrator:
                 "last_eval_success_rate": st["last_eval"], "episodes": st["episodes"],
                 "env_steps": st["env_steps"], "sim_seconds": round(st["sim_seconds"], 3),
                 "wall_seconds": round(time.time() - self.t0, 2),
-                "stages": st["stage_log"], "seed": self.cfg.seed, "config_digest": self.digest}
+                "stages": st["stage_log"], "seed": self.cfg.seed, "config_digest": self.digest,
+                "provenance": provenance.brief(self.provenance)}
 
 
 def _flat(tree, prefix: str = "") -> dict:

@@ -7,6 +7,10 @@ The saved `.hydra/config.yaml` is read as the run made it; options it predates g
 that reproduces it (experiment.INTRODUCED); `key=value` overrides apply on top (to run part of
 its length, for example). It runs into a new directory (default runs/rerun/<date>/<time>),
 so the published files are never touched; `rerun.json` there names the source.
+
+Before it starts, the rerun says what differs from the source's last sitting (provenance.json:
+commit, libraries, instruction sets, threads); at its end, whether its rows match the source's,
+or the first row that differs and which fingerprint does (MuJoCo, torch, or neither: the code).
 """
 from __future__ import annotations
 
@@ -19,8 +23,10 @@ from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from config_error import ConfigError
-from curriculum.experiment import ExperimentConfig, saved_node
-from curriculum.run_dir import RunDirError, write_json
+from curriculum.checkpoint import CHECKPOINT, read as read_checkpoint
+from curriculum.experiment import ExperimentConfig, TrialConfig, saved_node
+from curriculum import provenance
+from curriculum.run_dir import RunDirError, read_rows, write_json
 
 
 def rerun_config(source: str, overrides: List[str]) -> Tuple[ExperimentConfig, Path]:
@@ -29,6 +35,9 @@ def rerun_config(source: str, overrides: List[str]) -> Tuple[ExperimentConfig, P
     if not src.is_dir():
         raise RunDirError(f"rerun={source}: no such run directory")
     merged = saved_node(src, f"rerun={source}")
+    if (src / CHECKPOINT).exists():  # the source's own record, checked as resume= checks it
+        read_checkpoint(src / CHECKPOINT, f"rerun={source}")
+    merged.trial = TrialConfig()  # a rerun is no trial: it never opens the storage its source names
     out = Path(time.strftime("runs/rerun/%Y-%m-%d/%H-%M-%S"))
     for item in overrides:
         key, sep, text = item.partition("=")
@@ -60,3 +69,67 @@ def prepare(cfg: ExperimentConfig, out: Path, source: str, overrides: List[str])
     (out / ".hydra").mkdir(parents=True, exist_ok=True)
     (out / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.structured(cfg)))
     write_json(out / "rerun.json", {"source": str(source), "overrides": list(overrides)})
+
+
+UNCOMPARED = ("wall_seconds",)  # the only column that depends on the machine's speed
+COMPONENT = {"physics": "MuJoCo", "episode": "the scenarios' observations and events", "torch": "torch"}
+
+
+def _last(source: Path):
+    sittings = provenance.read(source)
+    return sittings[-1] if sittings else None
+
+
+def before(source: Path, here: dict) -> List[str]:
+    """What the rerun will differ in from the source's last sitting, as lines to print."""
+    sittings = provenance.read(source)
+    if not sittings:
+        return [f"rerun: {source} records no provenance.json (made before runs recorded it): "
+                "its commit, libraries and machine are unknown"]
+    lines = []
+    hosts = {(s.get("cpu", {}).get("model"), tuple(s.get("cpu", {}).get("flags", []))) for s in sittings}
+    if len(hosts) > 1:
+        lines.append(f"rerun: the source ran in {len(sittings)} sittings on {len(hosts)} kinds of CPU; "
+                     "compared with its last")
+    diffs = provenance.differences(sittings[-1], here)
+    lines.append("rerun: same code, libraries, instruction sets and threads as the source: its rows should "
+                 "match row for row" if not diffs else "rerun: differs from the source in: " + "; ".join(diffs))
+    return lines
+
+
+def worktree_command(commit: str, source: Path) -> str:
+    where = f"../stepwise-{commit[:12]}"
+    return (f"git worktree add {where} {commit} && cd {where} && make install && "
+            f".venv/bin/python run.py rerun={Path(source).resolve()}")
+
+
+def after(source: Path, out: Path) -> List[str]:
+    """Whether the rerun's metrics rows match the source's (as far as both go), and if not, why."""
+    mine, theirs = read_rows(out / "metrics.csv"), read_rows(source / "metrics.csv")
+    n = min(len(mine), len(theirs))
+    columns = [c for c in (mine[0] if mine else {}) if c in (theirs[0] if theirs else {}) and c not in UNCOMPARED]
+    differing = [i for i in range(n) if any(mine[i][c] != theirs[i][c] for c in columns)]
+    if not differing:
+        return [f"rerun: its {n} rows match the source's row for row ({len(columns)} columns each)"]
+    i = differing[0]
+    col = next(c for c in columns if mine[i][c] != theirs[i][c])
+    lines = [f"rerun: row {i + 1} (episode {mine[i].get('episode')}) is the first that differs "
+             f"({col} {theirs[i][col]} in the source, {mine[i][col]} here); {len(differing)} of {n} rows differ"]
+    src, here = _last(source), _last(out)
+    if src is None:
+        return lines + ["rerun: the source records no provenance, so the cause cannot be named"]
+    parts = provenance.fingerprint_parts(src, here)
+    if parts:
+        who = sorted({COMPONENT[p.split("/")[0]] for p in parts})
+        lines.append(f"rerun: the fingerprints differ in {', '.join(parts)}: {' and '.join(who)} computes "
+                     "differently on this machine or library set")
+    elif (src.get("code") or {}).get("commit") != (here.get("code") or {}).get("commit") or \
+            (src.get("code") or {}).get("diff") != (here.get("code") or {}).get("diff"):
+        lines.append("rerun: the fingerprints agree, so the code is what differs")
+    else:
+        lines.append("rerun: code, libraries and fingerprints agree; what differs is not recorded (threads: "
+                     + "; ".join(provenance.differences(src, here) or ["none"]) + ")")
+    commit = (src.get("code") or {}).get("commit")
+    if commit and commit != (here.get("code") or {}).get("commit"):
+        lines.append(f"rerun: to rerun at the source's commit: {worktree_command(commit, source)}")
+    return lines

@@ -14,7 +14,8 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-from curriculum.run_dir import CHECKPOINT, RunDirError, load_checkpoint
+from curriculum.checkpoint import CHECKPOINT, load as load_checkpoint
+from curriculum.run_dir import RunDirError
 from curriculum.stages import LATER_STAGE_KEYS
 
 VOLATILE = ("resume", "progress", "checkpoint_every", "trial", "sim.nthread", "sim.torch_threads")

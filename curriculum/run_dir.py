@@ -1,4 +1,5 @@
-"""Files of a run directory: metrics.csv, eval.csv, stages.json, summary.json, checkpoints/, .lock.
+"""Files of a run directory: metrics.csv, eval.csv, stages.json, summary.json, .lock (checkpoints:
+curriculum/checkpoint.py).
 
 JSON files and checkpoints are written to a temporary file and renamed, so a kill
 leaves either the old or the new file, never half of one.
@@ -7,17 +8,16 @@ from __future__ import annotations
 
 import csv
 import fcntl
-import io
+import gzip
 import json
 import os
 from contextlib import contextmanager
 from pathlib import Path
 from typing import List
 
-import torch
-
-CHECKPOINT = "checkpoints/last.pt"
 LOCK = ".lock"  # held by the process running in the directory; holds its pid
+# the most a reader takes from a shared run directory's files (its own are far smaller)
+CONFIG_BYTES, JSON_BYTES, CSV_BYTES = 1 << 20, 64 << 20, 1 << 30
 
 
 class RunDirError(RuntimeError):
@@ -123,38 +123,24 @@ class CsvLog:
 
 
 def read_rows(path: Path) -> List[dict]:
-    """A CSV file's rows as dicts of text (none if it does not exist)."""
-    if not path.exists():
+    """A CSV file's rows as dicts of text, or its published copy path.gz's (none if neither exists)."""
+    gz = path.with_name(path.name + ".gz")
+    if not path.exists() and not gz.exists():
         return []
-    with open(path, newline="") as f:
+    with (open(path, newline="") if path.exists() else gzip.open(gz, "rt", newline="")) as f:
         return list(csv.DictReader(f))
 
 
-def save_checkpoint(run_dir: Path, state: dict) -> None:
-    buf = io.BytesIO()
-    torch.save(state, buf)
-    write_atomic(run_dir / CHECKPOINT, buf.getvalue())
-
-
-def load_checkpoint(run_dir: Path) -> dict:
-    if not run_dir.is_dir():
-        raise RunDirError(f"resume={run_dir}: no such run directory")
-    path = run_dir / CHECKPOINT
-    if not path.exists():
-        raise RunDirError(f"resume={run_dir}: no checkpoint at {path} (the run stopped before its "
-                          "first checkpoint; start it again instead)")
-    return read_checkpoint(path, f"resume={run_dir}")
-
-
-def read_checkpoint(path: Path, where: str) -> dict:
-    """A checkpoint file; `where` starts the message (the option that named the file)."""
-    if not path.exists():
-        raise RunDirError(f"{where}: no such file {path}")
-    try:
-        state = torch.load(path, weights_only=False)
-    except Exception as e:  # torch raises several types for a damaged file
-        raise RunDirError(f"{where}: checkpoint {path} is corrupt ({type(e).__name__}: "
-                          f"{str(e).splitlines()[0][:120]})") from None
-    if not isinstance(state, dict) or "format" not in state:
-        raise RunDirError(f"{where}: {path} is not a stepwise checkpoint")
-    return state
+def inside(path: Path, root: Path, where: str, max_bytes: int) -> Path:
+    """path, if it is a regular file of at most max_bytes whose real location (symlinks
+    followed) lies inside root: a shared run directory may not make a reader open a file
+    elsewhere on this machine, or read a file of any size."""
+    path, real = Path(path), Path(path).resolve()
+    if not real.is_relative_to(Path(root).resolve()):
+        raise RunDirError(f"{where}: {path} points outside its run directory (to {real}); not read")
+    if not real.is_file():
+        raise RunDirError(f"{where}: {path} is not a regular file")
+    size = real.stat().st_size
+    if size > max_bytes:
+        raise RunDirError(f"{where}: {path} is {size} bytes, more than the {max_bytes} allowed")
+    return path

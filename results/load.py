@@ -40,12 +40,23 @@ class Run:
         return self._metrics
 
 
+def checked(path: Path, max_bytes: int) -> Path:
+    """path if it is a file of at most max_bytes inside its run directory (curriculum.run_dir.inside)."""
+    from curriculum.run_dir import RunDirError, inside
+    try:
+        return inside(path, path.parent, "compare", max_bytes)
+    except RunDirError as e:
+        raise CompareError(str(e)) from None
+
+
 def read_csv(path: Path) -> List[dict]:
     """path, or its gzip copy path.gz (published results, results/publish.py)."""
+    from curriculum.run_dir import CSV_BYTES
     gz = path.with_name(path.name + ".gz")
     if not path.exists() and not gz.exists():
         return []
-    with (open(path, newline="") if path.exists() else gzip.open(gz, "rt", newline="")) as f:
+    with (open(checked(path, CSV_BYTES), newline="") if path.exists()
+          else gzip.open(checked(gz, CSV_BYTES), "rt", newline="")) as f:
         return [{k: _number(v) for k, v in row.items()} for row in csv.DictReader(f)]
 
 
@@ -76,12 +87,18 @@ def flatten(tree, prefix: str = "") -> Dict[str, str]:
 
 
 def _read_json(path: Path, default):
+    """A run's JSON file, of default's type (a dict or a list); default if it is absent."""
+    from curriculum.run_dir import JSON_BYTES
     if not path.exists():
         return default
     try:
-        return json.loads(path.read_text())
-    except json.JSONDecodeError as e:
+        value = json.loads(checked(path, JSON_BYTES).read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise CompareError(f"{path} is corrupt: {e}") from None
+    if not isinstance(value, dict if default is None else type(default)):
+        raise CompareError(f"{path} holds a {type(value).__name__}, not a "
+                           f"{'dict' if default is None else type(default).__name__}")
+    return value
 
 
 @functools.lru_cache(maxsize=1)
@@ -107,9 +124,14 @@ def with_defaults(config) -> dict:
 
 
 def load_run(path: Path) -> Run:
+    from curriculum.experiment import load_yaml
+    from curriculum.run_dir import CONFIG_BYTES, RunDirError, inside
     try:
-        config = with_defaults(OmegaConf.load(path / ".hydra" / "config.yaml"))
-    except Exception as e:  # a truncated or hand-edited file
+        config = with_defaults(load_yaml(inside(path / ".hydra" / "config.yaml", path, "compare", CONFIG_BYTES),
+                                         "compare"))
+    except RunDirError as e:
+        raise CompareError(str(e)) from None
+    except Exception as e:  # a hand-edited file with values of the wrong kind
         raise CompareError(f"{path}/.hydra/config.yaml cannot be read: {e}") from None
     summary = _read_json(path / "summary.json", None)
     stages = _read_json(path / "stages.json", [])

@@ -7,7 +7,11 @@ the .gz files as they are). Logs are left out. Runs without a
 summary.json (still running or killed) are copied too, so a table of a study in
 progress says which jobs are unfinished; run it again to refresh. Every file is
 written to a temporary file and renamed, so a publish killed midway leaves no half file.
-With --resumable, unfinished runs' checkpoints/last.pt are copied too (results.restore).
+With --resumable, unfinished runs' checkpoints/last.pt go to a checkpoint store
+(results/checkpoint_store.py: by default the git ref refs/stepwise/checkpoints, replaced at every
+publish, or --store DIR), never into DST: a running study published every 15 minutes adds its
+compact files to the history, not megabytes of checkpoints that the next publish replaces.
+results.restore takes them back.
 """
 from __future__ import annotations
 
@@ -19,7 +23,9 @@ import sys
 from pathlib import Path
 
 from curriculum.restart import DONE
-from curriculum.run_dir import CHECKPOINT, write_atomic
+from curriculum.checkpoint import CHECKPOINT
+from curriculum.run_dir import write_atomic
+from results.checkpoint_store import REF, Store, StoreError
 from results.load import run_dirs
 
 COPY = (".hydra/config.yaml", ".hydra/overrides.yaml", "summary.json", "stages.json", "eval.csv", "trial.json")
@@ -42,18 +48,21 @@ def finished(run: Path) -> bool:
         return False
 
 
-def publish(src: Path, dst: Path, resumable: bool = False) -> list:
+def publish(src: Path, dst: Path, resumable: bool = False, store: Path = None) -> list:
     runs = run_dirs(src)
     if not runs:
         raise SystemExit(f"publish: error: {src}: no run directories in it")
+    # the checkpoints before the files: a running job's files then hold every row it counts
+    if resumable:
+        dst.mkdir(parents=True, exist_ok=True)
+        kept = {dst / run.relative_to(src) / CHECKPOINT: run / CHECKPOINT for run in runs
+                if not finished(run) and (run / CHECKPOINT).exists()}
+        Store(dst, store).replace(dst, kept)
     for run in runs:
         out = dst / run.relative_to(src)
-        # the checkpoint before the files: a running job's files then hold every row it counts
-        checkpoint, done = out / CHECKPOINT, finished(run)
-        if resumable and not done and (run / CHECKPOINT).exists():
-            write_atomic(checkpoint, (run / CHECKPOINT).read_bytes())
-        elif done and checkpoint.exists():
-            checkpoint.unlink()  # finished since: the checkpoint is not needed any more
+        checkpoint = out / CHECKPOINT
+        if checkpoint.exists():  # an earlier version published checkpoints here; the store holds them now
+            checkpoint.unlink()
             if not any(checkpoint.parent.iterdir()):
                 checkpoint.parent.rmdir()
         for name in COPY:  # each file whole or not at all: a publish can be killed midway
@@ -73,12 +82,18 @@ def main(argv=None) -> int:
     p.add_argument("src", type=Path)
     p.add_argument("dst", type=Path)
     p.add_argument("--resumable", action="store_true",
-                   help="also copy unfinished runs' last checkpoints, for python -m results.restore")
+                   help="also store unfinished runs' last checkpoints (not in DST), for python -m results.restore")
+    p.add_argument("--store", type=Path, help=f"with --resumable: a directory to store them in (default: the git "
+                   f"ref {REF} of the repository holding DST)")
     args = p.parse_args(argv)
     if not args.src.is_dir():
         print(f"publish: error: {args.src}: no such directory", file=sys.stderr)
         return 2
-    runs = publish(args.src, args.dst, args.resumable)
+    try:
+        runs = publish(args.src, args.dst, args.resumable, args.store)
+    except StoreError as e:
+        print(f"publish: error: {e}", file=sys.stderr)
+        return 2
     print(f"published {len(runs)} runs from {args.src} to {args.dst}")
     return 0
 

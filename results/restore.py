@@ -2,7 +2,8 @@
 
 The inverse of `python -m results.publish --resumable`: every run below PUBLISHED gets
 RUNS/<its path below PUBLISHED>/ with its config, summary, stages and eval files, its
-.csv.gz files unpacked, and (for an unfinished run) its last checkpoint. Running the
+.csv.gz files unpacked, and (for an unfinished run) its last checkpoint from the checkpoint
+store the publish used (results/checkpoint_store.py: the git ref by default, or --store DIR). Running the
 study's command with hydra.sweep.dir=RUNS then skips the finished runs and resumes the
 others from their checkpoints, row for row as if they had never stopped. A run
 directory that already exists in RUNS is left as it is (nothing written is lost).
@@ -15,16 +16,21 @@ import shutil
 import sys
 from pathlib import Path
 
-from curriculum.run_dir import CHECKPOINT
+from curriculum.checkpoint import CHECKPOINT
+from results.checkpoint_store import Store, StoreError
 from results.load import run_dirs
 from results.publish import COMPRESS, COPY
 
 
-def restore(published: Path, runs: Path) -> tuple:
+def restore(published: Path, runs: Path, store: Path = None) -> tuple:
     """(restored, kept): the run directories written, and those already in `runs` and left alone."""
     found = run_dirs(published)
     if not found:
         raise SystemExit(f"restore: error: {published}: no published runs in it")
+    try:
+        stored = Store(published, store)
+    except StoreError:
+        stored = None  # published outside a repository and no --store: no checkpoints to take
     restored, kept = [], []
     for run in found:
         out = runs / run.relative_to(published)
@@ -33,10 +39,14 @@ def restore(published: Path, runs: Path) -> tuple:
             continue
         tmp = out.with_name(out.name + ".restoring")  # a kill leaves no half-restored run dir
         shutil.rmtree(tmp, ignore_errors=True)
-        for name in (*COPY, CHECKPOINT):
+        for name in (*COPY, CHECKPOINT):  # a checkpoint in the published dir: from an earlier version
             if (run / name).exists():
                 (tmp / name).parent.mkdir(parents=True, exist_ok=True)
                 shutil.copyfile(run / name, tmp / name)
+        data = None if stored is None or (run / "summary.json").exists() else stored.fetch(run / CHECKPOINT)
+        if data is not None:
+            (tmp / CHECKPOINT).parent.mkdir(parents=True, exist_ok=True)
+            (tmp / CHECKPOINT).write_bytes(data)
         for name in COMPRESS:
             if (run / f"{name}.gz").exists():
                 with gzip.open(run / f"{name}.gz", "rb") as f, open(tmp / name, "wb") as g:
@@ -50,11 +60,13 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m results.restore", description=__doc__.splitlines()[0])
     p.add_argument("published", type=Path, help="a directory written by python -m results.publish")
     p.add_argument("runs", type=Path, help="where the run directories go (the study's hydra.sweep.dir)")
+    p.add_argument("--store", type=Path, help="the directory publish --store wrote checkpoints to "
+                   "(default: the git ref of the repository holding PUBLISHED)")
     args = p.parse_args(argv)
     if not args.published.is_dir():
         print(f"restore: error: {args.published}: no such directory", file=sys.stderr)
         return 2
-    restored, kept = restore(args.published, args.runs)
+    restored, kept = restore(args.published, args.runs, args.store)
     unfinished = sum((r / CHECKPOINT).exists() for r in restored)
     print(f"restored {len(restored)} runs to {args.runs} ({unfinished} to resume from a checkpoint)"
           + (f"; {len(kept)} already there, left as they are" if kept else ""))

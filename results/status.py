@@ -105,8 +105,13 @@ def job_of(overrides: List[str]) -> Job:
 
     from curriculum.experiment import ExperimentConfig, saved_config
     from curriculum.stages import planned_episodes
+    from omegaconf.errors import OmegaConfBaseException
     cfg = compose(overrides)
-    path = Path(cfg.hydra.sweep.dir) / cfg.hydra.sweep.subdir
+    try:
+        path = Path(cfg.hydra.sweep.dir) / cfg.hydra.sweep.subdir
+    except OmegaConfBaseException:  # the default subdir is the job's number, known only to a launch
+        raise StatusError("hydra.sweep.subdir names jobs by their launch number, which status cannot know: "
+                          "give a study (+experiment=...), whose jobs are named by their overrides") from None
     if (path / ".hydra" / "config.yaml").exists():
         exp = saved_config(path, f"status: {path}")
     else:
@@ -141,15 +146,13 @@ def read_state(job: Job) -> Job:
 
 
 def checkpoint_episodes(run_dir: Path) -> int:
-    from curriculum.run_dir import CHECKPOINT
+    """Episodes the run's checkpoint accounts for (0 without one); a bad checkpoint is
+    RunDirError, as for resume= (checkpoints are renamed into place, never half written)."""
+    from curriculum.checkpoint import CHECKPOINT, read
     path = run_dir / CHECKPOINT
     if not path.exists():
         return 0
-    import torch
-    try:
-        return int(torch.load(path, weights_only=False, map_location="cpu")["progress"]["episodes"])
-    except Exception:  # half written by a job that is running: its metrics say how far it got
-        return 0
+    return read(path, "status")["progress"]["episodes"]
 
 
 def holder(run_dir: Path) -> Optional[int]:

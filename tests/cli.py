@@ -22,11 +22,11 @@ def kill_when(proc, checkpoint: Path, ready, timeout=300, poll=0.05) -> None:
     import signal
     import time
 
-    import torch
+    from curriculum.checkpoint import read as read_checkpoint
     deadline = time.time() + timeout
     while time.time() < deadline:
         try:
-            state = torch.load(checkpoint, weights_only=False) if checkpoint.exists() else None
+            state = read_checkpoint(checkpoint, "test") if checkpoint.exists() else None
         except Exception:
             state = None
         if state and ready(state):

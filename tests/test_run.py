@@ -126,6 +126,8 @@ def test_kill_and_resume_matches_the_uninterrupted_run_row_for_row(agent, logger
     assert len(rows(ref / "updates.csv")) >= 10  # the learner's state was resumed, not only the envs'
     assert rows(out / "updates.csv") == rows(ref / "updates.csv")
     assert json.loads((out / "stages.json").read_text()) == json.loads((ref / "stages.json").read_text())
+    sittings = json.loads((out / "provenance.json").read_text())["sittings"]  # each sitting says what made it
+    assert len(sittings) == 2 and sittings[0]["time"] <= sittings[1]["time"]
     if logger == "tensorboard":  # the view holds every row once, as the CSV files after the resume
         tb, metrics = tensorboard_scalars(out), rows(out / "metrics.csv")
         assert tb["train/success"] == [(i, float(r["success"])) for i, r in enumerate(metrics, 1)]
@@ -167,8 +169,8 @@ def test_sigterm_or_ctrl_c_stops_a_run_with_a_checkpoint_at_its_last_row_and_res
     stderr = proc.communicate(timeout=60)[1]
     assert proc.returncode == status, stderr[-2000:]
     assert not (out / "summary.json").exists()
-    import torch
-    ck = torch.load(out / "checkpoints" / "last.pt", weights_only=False)
+    from curriculum.checkpoint import read as read_checkpoint
+    ck = read_checkpoint(out / "checkpoints" / "last.pt", "test")
     kept = len(rows(out / "metrics.csv"))
     assert 40 <= kept < 310 and ck["mid_stage"] and ck["progress"]["episodes"] == kept  # nothing lost
     assert f"stepwise: stopped by {signame} at episode {kept}; python run.py resume={out}" in stderr

@@ -12,8 +12,8 @@ import time
 from pathlib import Path
 
 import pytest
-import torch
 
+from curriculum.checkpoint import read as read_checkpoint
 from tests.cli import ROOT, kill_when, run
 
 TINY = ["env.time_limit=0.5", "sim.num_envs=2", "eval.every=2", "eval.episodes=2", "progress=false"]
@@ -102,7 +102,7 @@ def status_rows(sweep: Path):
 def check_status(sweep: Path, killed: Path) -> None:
     """A finished, a killed (its checkpoint mid-job) and a not yet started job, as status sees them."""
     from curriculum.run_dir import claimed
-    kept = torch.load(killed / "checkpoints" / "last.pt", weights_only=False)["progress"]["episodes"]
+    kept = read_checkpoint(killed / "checkpoints" / "last.pt", "test")["progress"]["episodes"]
     played = int(rows(killed / "metrics.csv")[-1]["episode"])
     assert 0 < kept <= played < 12
     jobs, last = status_rows(sweep)
@@ -131,7 +131,7 @@ def test_a_killed_study_run_again_skips_finished_jobs_resumes_the_killed_one_and
     while time.time() < deadline and killed_job is None:  # kill mid-job, after a mid-stage checkpoint
         for ck in sweep.glob("*seed=1*/checkpoints/last.pt"):
             try:
-                state = torch.load(ck, weights_only=False)
+                state = read_checkpoint(ck, "test")
             except Exception:
                 continue
             if state["mid_stage"] and not (ck.parent.parent / "summary.json").exists():
@@ -171,6 +171,7 @@ def test_a_study_published_resumable_mid_job_restores_elsewhere_and_continues_ro
     """A study longer than one sitting: publish it with its checkpoints, restore it on
     another machine (here another directory), run the study again there."""
     sweep, pub, again = tmp_path / "study", tmp_path / "published", tmp_path / "again"
+    subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)  # published into a repository's tree
     res = run([*STUDY, "seed=0", f"hydra.sweep.dir={sweep}"])
     assert res.returncode == 0, res.stderr[-2000:]
     proc = subprocess.Popen([sys.executable, "run.py", *STUDY, "seed=1", f"hydra.sweep.dir={sweep}"], cwd=ROOT,
@@ -183,7 +184,8 @@ def test_a_study_published_resumable_mid_job_restores_elsewhere_and_continues_ro
     res = subprocess.run([sys.executable, "-m", "results.publish", str(sweep), str(pub), "--resumable"], cwd=ROOT,
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr[-2000:]
-    assert [p.relative_to(pub).parts[0] for p in pub.rglob("*.pt")] == [killed.name]  # only the unfinished one
+    assert not list(pub.rglob("*.pt"))  # nothing for main's history: the checkpoint is in the store's ref
+    assert stored(tmp_path) == [f"published/{killed.name}/checkpoints/last.pt"]  # only the unfinished one
     res = subprocess.run([sys.executable, "-m", "results.restore", str(pub), str(again)], cwd=ROOT,
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr[-2000:]
@@ -209,6 +211,14 @@ def test_a_study_published_resumable_mid_job_restores_elsewhere_and_continues_ro
     res = subprocess.run([sys.executable, "-m", "results.publish", str(again), str(pub), "--resumable"], cwd=ROOT,
                          capture_output=True, text=True)
     assert res.returncode == 0 and not list(pub.rglob("*.pt")) and not list(pub.rglob("checkpoints"))
+    assert stored(tmp_path) == []
+
+
+def stored(repo: Path) -> list:
+    """The files the checkpoint store's ref holds in repo."""
+    res = subprocess.run(["git", "-C", str(repo), "ls-tree", "-r", "--name-only", "refs/stepwise/checkpoints"],
+                         capture_output=True, text=True, check=True)
+    return res.stdout.split()
 
 
 def test_a_run_directory_in_use_refuses_a_second_process_and_keeps_the_holders_files(tmp_path):
@@ -280,7 +290,6 @@ def test_continue_studies_runs_publishes_and_on_a_new_machine_skips_what_is_done
 def test_sigterm_to_continue_studies_checkpoints_each_running_job_at_its_last_row_and_publishes_it(tmp_path):
     import signal
     import time
-    import torch
     script = ROOT / "results" / "continue_studies.sh"
     long = {"curriculum.stages.train.episodes=12": "curriculum.stages.train.episodes=400",
             "eval.every=4": "eval.every=100", "checkpoint_every=4": "checkpoint_every=1000"}
@@ -303,7 +312,7 @@ def test_sigterm_to_continue_studies_checkpoints_each_running_job_at_its_last_ro
     assert len(published) == 2
     for job in published:  # each run's own directory and its published copy end at its checkpoint
         own = tmp_path / "runs" / "paper_env2" / job.name
-        ck = torch.load(job / "checkpoints" / "last.pt", weights_only=False)
+        ck = read_checkpoint(job / "checkpoints" / "last.pt", "test")
         kept = len(rows(own / "metrics.csv"))
         assert 20 <= kept < 400 and ck["progress"]["episodes"] == kept and ck["mid_stage"]
         assert (job / "checkpoints" / "last.pt").read_bytes() == (own / "checkpoints" / "last.pt").read_bytes()
@@ -451,9 +460,8 @@ def test_sigterm_to_a_joblib_study_stops_its_workers_and_the_study_resumes(tmp_p
     sizes = {p: p.stat().st_size for p in tmp_path.glob("*/metrics.csv")}
     time.sleep(2)
     assert sizes == {p: p.stat().st_size for p in tmp_path.glob("*/metrics.csv")}  # nobody writes on
-    import torch
     for metrics in tmp_path.glob("*/metrics.csv"):  # each worker checkpointed at its last row: nothing lost
-        ck = torch.load(metrics.parent / "checkpoints" / "last.pt", weights_only=False)
+        ck = read_checkpoint(metrics.parent / "checkpoints" / "last.pt", "test")
         assert ck["progress"]["episodes"] == len(list(csv.DictReader(open(metrics)))) < 400
     res = subprocess.run(args, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-2000:]

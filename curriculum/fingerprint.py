@@ -1,0 +1,94 @@
+"""What this machine computes, hashed: tells which component makes a rerun differ.
+
+Each part is a short, fixed computation whose float results depend on the kernels the library
+picked for this CPU, and its SHA-256 (first 16 hex digits):
+
+- `physics/<scenario>`: MuJoCo, through the batch backend: a fixed sequence of actions from a
+  fixed start, the final physics state of every environment;
+- `episode/<scenario>`: the same rollout's observations and events (envs/: layout, touches, goals);
+- `torch/<agent>`: each agent's networks built from a fixed seed, one forward pass on fixed
+  inputs and one backward pass of a fixed loss: outputs and gradients.
+
+Two machines (or library versions) that agree on `physics` but not on `torch` make the same
+environments and different learners: the rows part where the first update lands. Agreement on
+all three with different rows points at the code (compare commits).
+"""
+from __future__ import annotations
+
+import hashlib
+from typing import Dict
+
+import numpy as np
+
+SCENARIOS = {"2v0": 0, "2v2": 2}  # defenders on the pitch (Env 3's layout, slots for 2)
+STEPS = 30  # control steps of the rollout: 3 s at 0.1 s, several touches and contacts
+ENVS = 2
+
+
+def _digest(*arrays) -> str:
+    h = hashlib.sha256()
+    for a in arrays:
+        a = np.ascontiguousarray(a)
+        h.update(str(a.dtype).encode() + str(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()[:16]
+
+
+def rollout(defenders: int, nthread: int = 1, nudge: bool = False) -> Dict[str, str]:
+    """Physics and episode digests of one scenario. `nudge` moves the ball's start by one ulp,
+    as a kernel that rounds once differently would (tests: the digests must see it)."""
+    from envs import make_vec_env
+    from envs.config import EnvConfig, SimConfig
+    env = make_vec_env(EnvConfig(defenders=defenders, max_defenders=2), SimConfig(num_envs=ENVS, nthread=nthread),
+                       seed=12345)
+    rng = np.random.default_rng(2024)
+    obs, seen = [env.reset()], []
+    if nudge:
+        env.qpos[:, env.ball_qpos] = np.nextafter(env.qpos[:, env.ball_qpos], np.inf)
+    for _ in range(STEPS):
+        o, ev, _ = env.step(rng.uniform(-1, 1, (ENVS, 2, 3)).astype(np.float32))
+        obs.append(o)
+        seen.append(np.concatenate([ev.touch, ev.touched, np.stack([ev.goal, ev.ball_out, ev.done], 1),
+                                    ev.ball_distance], 1).astype(float))
+    state = env.state_dict()["state"]
+    env.close()
+    return {"physics": _digest(state), "episode": _digest(np.stack(obs), np.stack(seen))}
+
+
+def networks(name: str, nudge: bool = False) -> str:
+    """Digest of agent `name`'s networks (every torch module it holds): a forward pass on fixed
+    inputs (B, attackers, in) and the gradients of a fixed loss. `nudge` moves one weight by
+    one ulp (tests: the digest must see it)."""
+    import torch
+
+    from agents import make_agent
+    from envs import layout
+    spec = layout.spec(2, True)
+    agent = make_agent({"name": name}, spec.dim, ENVS, seed=7, obs_spec=spec)
+    rng = np.random.default_rng(99)
+    arrays = []
+    for key, module in sorted(vars(agent).items()):
+        if not isinstance(module, torch.nn.Module):
+            continue
+        first = next(m for m in module.modules() if isinstance(m, torch.nn.Linear))
+        if nudge:
+            with torch.no_grad():
+                first.weight[0, 0] = torch.nextafter(first.weight[0, 0], torch.tensor(float("inf")))
+        width = first.in_features
+        x = torch.from_numpy(rng.normal(size=(64, 2, width)).astype(np.float32))
+        module.zero_grad()
+        y = module(x)
+        (y.pow(2).mean() + y.sin().sum()).backward()
+        arrays += [y.detach().numpy()] + [p.grad.numpy() for p in module.parameters() if p.grad is not None]
+    return _digest(*arrays)
+
+
+def fingerprint(nthread: int = 1) -> Dict[str, str]:
+    from agents import AGENTS
+    out = {}
+    for scenario, defenders in SCENARIOS.items():
+        for part, value in rollout(defenders, nthread).items():
+            out[f"{part}/{scenario}"] = value
+    for name in sorted(AGENTS):
+        out[f"torch/{name}"] = networks(name)
+    return out

@@ -1,0 +1,114 @@
+"""provenance.json: the code, libraries and machine of every sitting; the fingerprint that tells
+which component differs; rerun= explaining a difference."""
+import json
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from curriculum import provenance
+from tests.cli import ROOT, TINY_SINGLE, run
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    out = tmp_path_factory.mktemp("prov") / "run"
+    res = run(TINY_SINGLE + [f"hydra.run.dir={out}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    return out
+
+
+def git(root, *args):
+    return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, check=True).stdout
+
+
+def test_a_run_records_its_commit_libraries_machine_and_fingerprint(tiny):
+    (entry,) = json.loads((tiny / "provenance.json").read_text())["sittings"]
+    assert entry["code"]["commit"] == git(ROOT, "rev-parse", "HEAD").strip()
+    dirty = bool(git(ROOT, "diff", "HEAD"))
+    assert entry["code"]["dirty"] is dirty and (entry["code"]["diff"] is not None) is dirty
+    import mujoco
+    import torch
+    assert entry["packages"]["mujoco"] == mujoco.__version__ and entry["packages"]["torch"] == torch.__version__
+    assert set(provenance.PACKAGES) == set(entry["packages"])
+    assert "avx2" in entry["cpu"]["flags"] or entry["cpu"]["machine"] != "x86_64"
+    assert entry["threads"] == {"torch": 1, "torch_interop": torch.get_num_interop_threads(), "mujoco": 2}
+    assert sorted(entry["fingerprint"]) == sorted(["physics/2v0", "episode/2v0", "physics/2v2", "episode/2v2",
+                                                   "torch/ppo", "torch/reinforce"])
+    summary = json.loads((tiny / "summary.json").read_text())["provenance"]
+    assert summary["code"] == {k: v for k, v in entry["code"].items() if k != "diff"}
+    assert summary["fingerprint"] == entry["fingerprint"]
+
+
+def test_the_dirty_flag_and_diff_follow_a_change_to_a_tracked_file(tmp_path):
+    git(tmp_path, "init", "-q")
+    (tmp_path / "a.py").write_text("x = 1\n")
+    git(tmp_path, "add", "a.py")
+    git(tmp_path, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "a")
+    clean = provenance.code(tmp_path)
+    assert clean["commit"] == git(tmp_path, "rev-parse", "HEAD").strip() and clean["dirty"] is False
+    (tmp_path / "untracked.py").write_text("y = 2\n")  # not part of the code a run is made by
+    assert provenance.code(tmp_path)["dirty"] is False
+    (tmp_path / "a.py").write_text("x = 2\n")
+    changed = provenance.code(tmp_path)
+    assert changed["dirty"] is True and "-x = 1\n+x = 2" in changed["diff"]
+    assert provenance.code(tmp_path / "untracked.py")["commit"] is None  # not a checkout: said so
+
+
+FINGERPRINT = ("import json, sys, torch; torch.set_num_threads(1); from curriculum.fingerprint import fingerprint; "
+               "print(json.dumps(fingerprint(int(sys.argv[1]))))")
+
+
+def test_the_fingerprint_is_equal_in_two_processes_and_across_mujoco_threads():
+    prints = []
+    for nthread in (1, 2):
+        res = subprocess.run([sys.executable, "-c", FINGERPRINT, str(nthread)], cwd=ROOT, capture_output=True,
+                             text=True, timeout=300)
+        assert res.returncode == 0, res.stderr[-2000:]
+        prints.append(json.loads(res.stdout.strip().splitlines()[-1]))
+    assert prints[0] == prints[1]
+
+
+def test_the_fingerprint_sees_one_ulp_in_the_physics_or_in_a_weight():
+    from curriculum import fingerprint as f
+    base = f.rollout(2)
+    assert f.rollout(2) == base
+    nudged = f.rollout(2, nudge=True)
+    assert nudged["physics"] != base["physics"] and nudged["episode"] != base["episode"]
+    assert f.networks("ppo") == f.networks("ppo") != f.networks("ppo", nudge=True)
+    assert f.networks("reinforce") != f.networks("reinforce", nudge=True)
+
+
+def test_rerun_says_what_differs_before_it_starts_and_that_the_rows_match(tiny, tmp_path):
+    src = tmp_path / "source"
+    shutil.copytree(tiny, src)
+    record = json.loads((src / "provenance.json").read_text())
+    record["sittings"][-1]["code"]["commit"] = "0" * 40
+    record["sittings"][-1]["cpu"]["flags"] += ["avx512f", "amx_tile"]
+    (src / "provenance.json").write_text(json.dumps(record))
+    res = run([f"rerun={src}", f"hydra.run.dir={tmp_path / 'again'}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    lines = [line for line in res.stderr.splitlines() if line.startswith("rerun:")]
+    assert "commit 000000000000 ->" in lines[0] and "this machine lacks amx_tile, avx512f" in lines[0]
+    assert lines[1:] == ["rerun: its 8 rows match the source's row for row (21 columns each)"]
+
+
+def test_rerun_names_the_first_differing_row_and_the_fingerprint_that_differs(tiny, tmp_path):
+    src = tmp_path / "source"
+    shutil.copytree(tiny, src)
+    text = (src / "metrics.csv").read_text().splitlines()
+    header, row = text[0].split(","), text[3].split(",")
+    row[header.index("length")] = "999"
+    (src / "metrics.csv").write_text("\n".join(text[:3] + [",".join(row)] + text[4:]) + "\n")
+    record = json.loads((src / "provenance.json").read_text())
+    record["sittings"][-1]["fingerprint"]["torch/ppo"] = "0" * 16
+    (src / "provenance.json").write_text(json.dumps(record))
+    res = run([f"rerun={src}", f"hydra.run.dir={tmp_path / 'again'}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    lines = [line for line in res.stderr.splitlines() if line.startswith("rerun:")]
+    assert lines[0] == "rerun: same code, libraries, instruction sets and threads as the source: its rows should match row for row"
+    assert lines[1].startswith("rerun: row 3 (episode 3) is the first that differs (length 999 in the source, ")
+    assert lines[1].endswith("1 of 8 rows differ")
+    assert lines[2] == ("rerun: the fingerprints differ in torch/ppo: torch computes differently on this machine "
+                        "or library set")
