@@ -1,11 +1,12 @@
 """Rerun a published study's seeds here and check its results hold:
-python -m results.reproduce STUDY [--seeds 0,1] [--episodes N] [--baseline COND] [--out DIR]
+python -m results.reproduce DIR [DIR ...] [--seeds 0,1] [--episodes N] [--baseline COND] [--out DIR]
 
 Where bits cannot agree (another kind of CPU, other library builds: provenance.json and
 `rerun=` say which), reproducing a study means reproducing its distribution. Every published
-run below STUDY whose seed is chosen (--seeds; default all) is run again from its saved config
-(`python run.py rerun=...`), --lanes at a time, into OUT/<its path below STUDY> (default
-runs/reproduce/<study>); with --episodes N each run is cut at N episodes (curriculum.episodes_scale)
+run below the given directories (a study, or some of its runs: `docs/results/env2_full/agent=ppo,*`)
+whose seed is chosen (--seeds; default all) is run again from its saved config (`python run.py
+rerun=...`, with any --set key=value), --lanes at a time, into OUT/<its path below the directories'
+common parent> (default runs/reproduce/<that parent's name>); with --episodes N each run is cut at N episodes (curriculum.episodes_scale)
 and the published evaluations are compared up to the same episode. Run the same command again
 to continue: finished reruns are kept, stopped ones resume from their checkpoints, and a rerun
 stopped before its first checkpoint starts again.
@@ -31,12 +32,18 @@ from typing import Dict, List
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def jobs(study: Path, seeds, out: Path) -> List[tuple]:
+def jobs(dirs: List[Path], seeds, out: Path) -> List[tuple]:
     """(published run dir, its rerun dir) for the chosen seeds."""
     from results.load import find_runs
-    runs = [r for r in find_runs([str(study)]) if r.status == "finished"]
+    runs = [r for r in find_runs([str(d) for d in dirs]) if r.status == "finished"]
     chosen = [r for r in runs if seeds is None or int(r.config.get("seed", 0)) in seeds]
-    return [(r.path, out / r.path.relative_to(study)) for r in chosen]
+    return [(r.path, out / r.path.resolve().relative_to(common(dirs))) for r in chosen]
+
+
+def common(dirs: List[Path]) -> Path:
+    """The directory the reruns' paths are taken below: the one given, or several's common parent."""
+    paths = [Path(d).resolve() for d in dirs]
+    return paths[0] if len(paths) == 1 else Path(os.path.commonpath(paths))
 
 
 def command(src: Path, dst: Path, scale: float, extra: List[str]) -> List[str]:
@@ -127,7 +134,7 @@ def compare(pairs: List[tuple], final_evals: int, baseline: str, n_boot: int) ->
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m results.reproduce", description=__doc__.splitlines()[0])
-    p.add_argument("study", type=Path, help="a published study (or any directory of finished runs)")
+    p.add_argument("dirs", type=Path, nargs="+", help="a published study, or some of its run directories")
     p.add_argument("--seeds", help="comma-separated seeds to rerun (default: every seed)")
     p.add_argument("--episodes", type=int, help="cut each rerun at this many episodes (default: whole runs)")
     p.add_argument("--baseline", help="a condition: the study's differences from it, published and reproduced")
@@ -135,25 +142,28 @@ def main(argv=None) -> int:
     p.add_argument("--lanes", type=int, default=2, help="reruns at a time (2: one per core)")
     p.add_argument("--bootstrap", type=int, default=10_000)
     p.add_argument("--out", type=Path, help="where the reruns go (default runs/reproduce/<study name>)")
-    p.add_argument("overrides", nargs="*", help="key=value for every rerun (e.g. sim.torch_threads=1)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="an override for every rerun (repeatable), e.g. --set sim.num_envs=16")
     args = p.parse_args(argv)
     from config_error import ConfigError
     from curriculum.run_dir import RunDirError
     from curriculum.stages import planned_episodes
     from results import CompareError
     try:
-        if not args.study.is_dir():
-            raise CompareError(f"{args.study}: no such study directory")
+        missing = [str(d) for d in args.dirs if not d.is_dir()]
+        if missing:
+            raise CompareError(f"{', '.join(missing)}: no such study directory")
         try:
             seeds = None if args.seeds is None else {int(s) for s in args.seeds.split(",")}
         except ValueError:
             raise CompareError(f"--seeds {args.seeds}: expected comma-separated integers, e.g. 0,1") from None
         if args.episodes is not None and args.episodes < 1 or args.lanes < 1 or args.final_evals < 1:
             raise CompareError("--episodes, --lanes and --final-evals must be >= 1")
-        out = args.out or ROOT / "runs" / "reproduce" / args.study.resolve().name
-        pairs = jobs(args.study, seeds, out)
+        out = args.out or ROOT / "runs" / "reproduce" / common(args.dirs).name
+        pairs = jobs(args.dirs, seeds, out)
         if not pairs:
-            raise CompareError(f"{args.study}: no finished runs" + (f" with seeds {args.seeds}" if seeds else ""))
+            raise CompareError(f"{' '.join(map(str, args.dirs))}: no finished runs"
+                               + (f" with seeds {args.seeds}" if seeds else ""))
         from curriculum.experiment import saved_config
         scale = {}
         for s, _ in pairs:
