@@ -129,6 +129,9 @@ class Orchestrator:
                     raise RunDirError(f"resume={self.run_dir}: the run used sim=composer, whose "
                                       "environments are not checkpointed; resume needs sim=batch")
                 self.resume_point = checkpoint
+        # the views first: one that cannot start (a bad tracking URI) stops the run before it writes
+        self.log = make_logger(cfg.logger, self.run_dir, [(n, s.window) for n, s in self.stages],
+                               _flat(full_config(cfg)), tuple(column_kinds()))
         self.provenance = provenance.record(self.run_dir, cfg.sim.nthread, cfg.sim.torch_threads,
                                             resumed=checkpoint is not None)
         # rows the checkpoint accounts for are kept; later ones are replayed (0 on a fresh run)
@@ -140,8 +143,6 @@ class Orchestrator:
         self.curriculum = CsvLog(self.run_dir / "curriculum.csv", CURRICULUM_COLUMNS + [
             f"{k}_{t}" for t in self.task_names for k in column_kinds()],
             keep_rows=self.state.get("curriculum_rows", 0))
-        self.log = make_logger(cfg.logger, self.run_dir, [(n, s.window) for n, s in self.stages],
-                               _flat(full_config(cfg)))
         if checkpoint is not None:  # the view again from the rows the checkpoint kept
             self.log.rebuild(*(read_rows(self.run_dir / f)
                                for f in ("metrics.csv", "eval.csv", "updates.csv", "curriculum.csv")))
@@ -369,6 +370,7 @@ class Orchestrator:
         environments cannot be saved, so their runs resume only from stage boundaries."""
         for log in (self.metrics, self.evals, self.updates, self.curriculum):
             log.flush()
+        self.log.flush()  # a view's buffered rows out before the checkpoint that accounts for them
         self.state["wall"] = time.time() - self.t0
         checkpoints.save(self.run_dir, {
             "progress": self.state, "agent": self.agent.state_dict(), "layout": self.layout,

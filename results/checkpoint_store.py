@@ -10,7 +10,8 @@ them back. Two kinds of store:
   A clone of main does not fetch it; carry it with
       git push <remote> refs/stepwise/checkpoints          (force: it has no history to keep)
       git fetch <remote> +refs/stepwise/checkpoints:refs/stepwise/checkpoints
-- a directory (`--store DIR`): the same paths below DIR, for rsync or a shared disk.
+- a directory (`--store DIR`): the same paths below DIR, for rsync or a shared disk; for a
+  published directory in no repository, `.stepwise-checkpoints/` beside it unless told.
 """
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ from pathlib import Path
 from typing import Dict, Optional
 
 REF = "refs/stepwise/checkpoints"
+LOCAL = ".stepwise-checkpoints"  # the store beside a published directory that is in no repository
 
 
 class StoreError(RuntimeError):
@@ -41,15 +43,13 @@ class Store:
     def __init__(self, published: Path, directory: Optional[Path] = None):
         published = Path(published).resolve()
         self.directory = Path(directory).resolve() if directory else None
+        self.root = None
         if self.directory is None:
             try:
                 near = next(p for p in (published, *published.parents) if p.is_dir())  # DST may not exist yet
-                top = _git(near, "rev-parse", "--show-toplevel")
-            except (StoreError, FileNotFoundError):
-                raise StoreError(f"{published} is not inside a git repository: give --store DIR") from None
-            self.root = Path(top.decode().strip())
-        else:
-            self.root = None
+                self.root = Path(_git(near, "rev-parse", "--show-toplevel").decode().strip())
+            except (StoreError, FileNotFoundError):  # no repository: a directory beside the published one
+                self.directory = published.parent / LOCAL
         self.base = published
 
     def key(self, path: Path) -> str:

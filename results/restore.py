@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from curriculum.checkpoint import CHECKPOINT
-from results.checkpoint_store import Store, StoreError
+from results.checkpoint_store import Store
 from results.load import run_dirs
 from results.publish import COMPRESS, COPY
 
@@ -27,10 +27,7 @@ def restore(published: Path, runs: Path, store: Path = None) -> tuple:
     found = run_dirs(published)
     if not found:
         raise SystemExit(f"restore: error: {published}: no published runs in it")
-    try:
-        stored = Store(published, store)
-    except StoreError:
-        stored = None  # published outside a repository and no --store: no checkpoints to take
+    stored = Store(published, store)
     restored, kept = [], []
     for run in found:
         out = runs / run.relative_to(published)
@@ -43,7 +40,7 @@ def restore(published: Path, runs: Path, store: Path = None) -> tuple:
             if (run / name).exists():
                 (tmp / name).parent.mkdir(parents=True, exist_ok=True)
                 shutil.copyfile(run / name, tmp / name)
-        data = None if stored is None or (run / "summary.json").exists() else stored.fetch(run / CHECKPOINT)
+        data = None if (run / "summary.json").exists() else stored.fetch(run / CHECKPOINT)
         if data is not None:
             (tmp / CHECKPOINT).parent.mkdir(parents=True, exist_ok=True)
             (tmp / CHECKPOINT).write_bytes(data)

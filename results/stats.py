@@ -1,31 +1,39 @@
-"""Statistics over seeds: bootstrap confidence interval, interquartile mean, curve summaries."""
+"""Statistics over seeds: bootstrap intervals and permutation tests (scipy.stats), the interquartile mean,\nand the curve summaries no library computes (episodes to a level, success at E final-stage episodes, AUC)."""
 from __future__ import annotations
 
 import numpy as np
 
 
+def _resampled(samples, statistic, n_boot: int, level: float, seed: int) -> tuple[float, float]:
+    """scipy.stats.bootstrap's percentile interval of statistic over the samples (each resampled
+    on its own, with replacement)."""
+    from scipy.stats import bootstrap
+    res = bootstrap(samples, statistic, n_resamples=n_boot, confidence_level=level, method="percentile",
+                    vectorized=True, random_state=np.random.default_rng(seed))
+    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def _mean(x, axis=-1):
+    return np.mean(x, axis=axis)
+
+
 def bootstrap_ci(x, n_boot: int = 10_000, level: float = 0.95, seed: int = 0) -> tuple[float, float]:
-    """Percentile bootstrap interval of the mean (resampling seeds with replacement)."""
+    """Percentile bootstrap interval of the mean (resampling seeds with replacement;
+    scipy.stats.bootstrap). One value is its own interval; all equal values too."""
     x = np.asarray(x, float)
     if len(x) == 0:
         return float("nan"), float("nan")
-    if len(x) == 1:
+    if len(x) == 1 or np.all(x == x[0]):
         return float(x[0]), float(x[0])
-    rng = np.random.default_rng(seed)
-    means = x[rng.integers(0, len(x), size=(n_boot, len(x)))].mean(axis=1)
-    alpha = (1.0 - level) / 2
-    lo, hi = np.quantile(means, [alpha, 1 - alpha])
-    return float(lo), float(hi)
+    return _resampled((x,), _mean, n_boot, level, seed)
 
 
 def iqm(x) -> float:
-    """Interquartile mean: the mean of what is left after cutting floor(n/4) values from each end
-    (scipy.stats.trim_mean(x, 0.25), as rliable reports it)."""
-    x = np.sort(np.asarray(x, float))
-    if len(x) == 0:
-        return float("nan")
-    k = int(0.25 * len(x))
-    return float(x[k:len(x) - k].mean())
+    """Interquartile mean: the mean of what is left after cutting floor(n/4) values from each end,
+    as rliable reports it (scipy.stats.trim_mean(x, 0.25))."""
+    from scipy.stats import trim_mean
+    x = np.asarray(x, float)
+    return float(trim_mean(x, 0.25)) if len(x) else float("nan")
 
 
 def episodes_to_level(episodes, rates, level: float) -> float:
@@ -58,37 +66,46 @@ def normalised_auc(episodes, rates) -> float:
 
 def difference_ci(a, b, n_boot: int = 10_000, level: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
     """mean(a) - mean(b) and its percentile bootstrap interval, resampling the seeds of each
-    condition independently (with replacement)."""
+    condition independently (with replacement; scipy.stats.bootstrap)."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     diff = float(a.mean() - b.mean())
-    rng = np.random.default_rng(seed)
-    boot = (a[rng.integers(0, len(a), size=(n_boot, len(a)))].mean(1)
-            - b[rng.integers(0, len(b), size=(n_boot, len(b)))].mean(1))
-    alpha = (1.0 - level) / 2
-    lo, hi = np.quantile(boot, [alpha, 1 - alpha])
-    return diff, float(lo), float(hi)
+    if len(a) == 1 or len(b) == 1 or np.all(a == a[0]) or np.all(b == b[0]):
+        # a single (or constant) sample resamples to itself, and scipy wants two values in each:
+        # the interval is the other sample's, shifted
+        if np.all(a == a[0]):
+            lo, hi = bootstrap_ci(b, n_boot, level, seed)
+            return diff, float(a[0] - hi), float(a[0] - lo)
+        lo, hi = bootstrap_ci(a, n_boot, level, seed)
+        return diff, float(lo - b[0]), float(hi - b[0])
+    lo, hi = _resampled((a, b), lambda x, y, axis=-1: x.mean(axis) - y.mean(axis), n_boot, level, seed)
+    return diff, lo, hi
+
+
+def _abs_mean_difference(x, y, axis=-1):
+    return np.abs(np.mean(x, axis=axis) - np.mean(y, axis=axis))
 
 
 def permutation_p(a, b, n_perm: int = 10_000, seed: int = 0) -> float:
     """Two-sided permutation test of mean(a) = mean(b): the share of relabellings of the pooled
-    seeds whose |difference of means| is at least the observed one. Exact (every relabelling)
-    when there are at most n_perm of them; otherwise n_perm random ones, (k + 1) / (n + 1)."""
-    from itertools import combinations
-    from math import comb
-
+    seeds whose |difference of means| is at least the observed one (scipy.stats.permutation_test
+    on that statistic). Exact (every relabelling) when there are at most n_perm of them;
+    otherwise n_perm random ones, (k + 1) / (n + 1)."""
+    from scipy.stats import permutation_test
     a, b = np.asarray(a, float), np.asarray(b, float)
-    pooled, n = np.concatenate([a, b]), len(a)
-    observed = abs(a.mean() - b.mean()) - 1e-12  # ties count as extreme
-    total = pooled.sum()
-    if comb(len(pooled), n) <= n_perm:
-        sums = np.array([pooled[list(c)].sum() for c in combinations(range(len(pooled)), n)])
-        diffs = np.abs(sums / n - (total - sums) / len(b))
-        return float(np.mean(diffs >= observed))
-    rng = np.random.default_rng(seed)
-    idx = np.argsort(rng.random((n_perm, len(pooled))), axis=1)[:, :n]
-    sums = pooled[idx].sum(1)
-    diffs = np.abs(sums / n - (total - sums) / len(b))
-    return float((np.sum(diffs >= observed) + 1) / (n_perm + 1))
+    if min(len(a), len(b)) < 2:  # scipy wants two values in each sample; a single seed's test is small
+        return _exact_one_out(a, b)
+    res = permutation_test((a, b), _abs_mean_difference,
+                           permutation_type="independent", vectorized=True, n_resamples=n_perm,
+                           alternative="greater", random_state=np.random.default_rng(seed))
+    return float(res.pvalue)
+
+
+def _exact_one_out(a, b) -> float:
+    """The exact permutation p when one sample has a single value: each pooled value in its place."""
+    pooled, single = np.concatenate([a, b]), a if len(a) == 1 else b
+    others = lambda i: np.delete(pooled, i).mean()
+    observed = abs(single[0] - (b if single is a else a).mean()) - 1e-12
+    return float(np.mean([abs(pooled[i] - others(i)) >= observed for i in range(len(pooled))]))
 
 
 def paired_difference_ci(a, b, n_boot: int = 10_000, level: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
@@ -100,14 +117,14 @@ def paired_difference_ci(a, b, n_boot: int = 10_000, level: float = 0.95, seed: 
 
 def sign_flip_p(a, b, n_perm: int = 10_000, seed: int = 0) -> float:
     """Two-sided paired permutation test of mean(a - b) = 0: the share of sign flips of the
-    per-pair differences whose |mean| is at least the observed one. Exact (all 2^n flips) when
-    there are at most n_perm of them, so with n pairs p is never below 2 / 2^n (0.0625 for 5);
-    otherwise n_perm random flips, (k + 1) / (n + 1)."""
-    d = np.asarray(a, float) - np.asarray(b, float)
-    observed = abs(d.mean()) - 1e-12  # ties count as extreme
-    if 2 ** len(d) <= n_perm:
-        signs = 1 - 2 * ((np.arange(2 ** len(d))[:, None] >> np.arange(len(d))) & 1)
-        return float(np.mean(np.abs((signs * d).mean(1)) >= observed))
-    rng = np.random.default_rng(seed)
-    signs = rng.choice([-1.0, 1.0], size=(n_perm, len(d)))
-    return float((np.sum(np.abs((signs * d).mean(1)) >= observed) + 1) / (n_perm + 1))
+    per-pair differences (swaps within pairs: scipy.stats.permutation_test, permutation_type
+    "samples") whose |mean| is at least the observed one. Exact (all 2^n flips) when there are
+    at most n_perm of them, so with n pairs p is never below 2 / 2^n (0.0625 for 5); otherwise
+    n_perm random flips, (k + 1) / (n + 1)."""
+    from scipy.stats import permutation_test
+    if len(a) < 2:  # one pair: both of its two flips are as extreme as it
+        return 1.0
+    res = permutation_test((np.asarray(a, float), np.asarray(b, float)), _abs_mean_difference,
+                           permutation_type="samples", vectorized=True, n_resamples=n_perm,
+                           alternative="greater", random_state=np.random.default_rng(seed))
+    return float(res.pvalue)

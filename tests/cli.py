@@ -5,6 +5,15 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+# the guide, the reference pages and the results report, in the order their commands run
+DOC_PAGES = ["README.md", *(f"docs/reference/{p}.md" for p in ("env", "reward", "curriculum", "agent", "run", "logger",
+                                                                "launcher", "tuning", "compare", "benchmarks")),
+             "docs/results/README.md"]
+
+
+def doc_lines():
+    """Every line of the documentation pages, in DOC_PAGES order."""
+    return [line for page in DOC_PAGES for line in (ROOT / page).read_text().splitlines()]
 # one short stage on the 2v2 task: a few seconds per run
 TINY_SINGLE = ["curriculum=single", "curriculum.stages.train.episodes=8", "env.time_limit=1.0", "sim.num_envs=4",
                "eval.every=4", "eval.episodes=2", "progress=false"]

@@ -3,7 +3,7 @@ import subprocess
 
 import pytest
 
-from results.checkpoint_store import REF, Store, StoreError
+from results.checkpoint_store import REF, Store
 
 
 def git(repo, *args):
@@ -47,8 +47,7 @@ def test_the_ref_holds_only_the_last_publish_and_main_never_sees_it(repo, tmp_pa
 
 def test_a_directory_store_and_a_published_dir_outside_a_repository(tmp_path):
     pub, where = tmp_path / "pub" / "study", tmp_path / "store"
-    with pytest.raises(StoreError, match="not inside a git repository: give --store DIR"):
-        Store(pub)
+    assert Store(pub).directory == tmp_path / "pub" / ".stepwise-checkpoints"  # in no repository: beside it
     store = Store(pub, where)
     ck = pub / "r" / "checkpoints" / "last.pt"
     store.replace(pub, {ck: checkpoint(tmp_path, "r", b"r")})

@@ -1,10 +1,10 @@
-"""envs/pettingzoo.py: PettingZoo's own API and seed tests, and its termination/truncation."""
+"""adapters/pettingzoo.py: PettingZoo's own API and seed tests, and its termination/truncation."""
 import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test, parallel_seed_test
 
 from config_error import ConfigError
-from envs.pettingzoo import parallel_env
+from adapters.pettingzoo import parallel_env
 from tests.scripted import FORWARD
 
 

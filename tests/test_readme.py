@@ -1,4 +1,5 @@
-"""Every command line in the README's code blocks runs as written, at a tiny budget.
+"""Every command line in the code blocks of the guide (README.md), the reference pages (docs/reference/)
+and the results report (docs/results/README.md) runs as written, at a tiny budget.
 
 The commands run in a scratch copy of the project (symlinks to the code, a copy of conf/
 whose stage lengths and trial counts are shrunk), in README order, so that `compare.py
@@ -14,7 +15,7 @@ import shutil
 import subprocess
 import sys
 
-from tests.cli import ROOT
+from tests.cli import DOC_PAGES, ROOT, doc_lines
 
 # evaluation off: a command whose own budget is large (a searched stage length) stays fast
 TINY = ["env.time_limit=0.25", "sim.num_envs=4", "eval.every=0", "progress=false"]
@@ -24,7 +25,7 @@ SHRINK = [(r"\bmax_episodes: \d+", "max_episodes: 2"), (r"\bmin_episodes: \d+", 
 
 
 def readme_commands():
-    lines = (ROOT / "README.md").read_text().splitlines()
+    lines = doc_lines()
     commands, i = [], 0
     while i < len(lines):
         if re.match(r"    python (run|compare|replay)\.py", lines[i]):
@@ -76,3 +77,14 @@ def test_every_readme_command_line_runs(tmp_path):
         res = subprocess.run([sys.executable, *args[1:]], cwd=tmp_path, env=env, capture_output=True, text=True,
                              timeout=900)
         assert res.returncode == 0, f"README command failed: {cmd}\n{res.stderr[-2500:]}"
+
+
+def test_every_reference_page_is_read_and_every_link_between_pages_resolves():
+    pages = {str(p.relative_to(ROOT)) for p in (ROOT / "docs" / "reference").glob("*.md")} - {"docs/reference/README.md"}
+    assert pages <= set(DOC_PAGES), sorted(pages - set(DOC_PAGES))
+    broken = []
+    for page in DOC_PAGES + ["docs/reference/README.md"]:
+        for target in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", (ROOT / page).read_text()):
+            if "://" not in target and not ((ROOT / page).parent / target).exists():
+                broken.append(f"{page}: {target}")
+    assert not broken, broken

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from curriculum.checkpoint import read as read_checkpoint
-from tests.cli import ROOT, kill_when, run
+from tests.cli import ROOT, doc_lines, kill_when, run
 
 TINY = ["env.time_limit=0.5", "sim.num_envs=2", "eval.every=2", "eval.episodes=2", "progress=false"]
 
@@ -472,8 +472,8 @@ def test_sigterm_to_a_joblib_study_stops_its_workers_and_the_study_resumes(tmp_p
 
 
 def study_loop():
-    """The README's "study loop" commands, as a user's shell would split them."""
-    lines, out, i = (ROOT / "README.md").read_text().splitlines(), [], 0
+    """The docs' "study loop" commands (docs/reference/launcher.md), as a user's shell would split them."""
+    lines, out, i = doc_lines(), [], 0
     while i < len(lines):
         cmd = lines[i].strip()
         while cmd.endswith("\\"):

@@ -1,6 +1,6 @@
 """stepwise's scenarios as a PettingZoo ParallelEnv, for MARL libraries that speak it.
 
-    from envs.pettingzoo import parallel_env
+    from adapters.pettingzoo import parallel_env
     env = parallel_env(env="env3", defenders=1, reward="shaped")
     obs, infos = env.reset(seed=0)
     while env.agents:
