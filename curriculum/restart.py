@@ -18,10 +18,9 @@ from curriculum.checkpoint import CHECKPOINT, load as load_checkpoint
 from curriculum.run_dir import RunDirError
 from curriculum.stages import LATER_STAGE_KEYS
 
-VOLATILE = ("resume", "progress", "checkpoint_every", "trial", "sim.nthread", "sim.torch_threads")
-# options added since studies were published, at the value that leaves a run as it was: a config
-# holding one of them at that value is the same run as one from before the option existed
-LATER_KEYS = {"logger.views": [], "logger.tracking_uri": None, "logger.experiment": "stepwise"}
+# keys that do not change what a run computes: a job differing only in them is the same job
+VOLATILE = ("resume", "progress", "checkpoint_every", "trial", "sim.nthread", "sim.torch_threads",
+            "logger.views", "logger.tracking_uri", "logger.experiment")
 DONE = ("finished", "failed", "pruned")  # a summary with one of these is final: rerunning repeats it
 
 
@@ -39,10 +38,6 @@ def config_record(cfg) -> dict:
         for p in path:
             node = node.get(p, {})
         node.pop(last, None)
-    for key, default in LATER_KEYS.items():
-        group, name = key.split(".")
-        if tree.get(group, {}).get(name, default) == default:
-            tree.get(group, {}).pop(name, None)
     for stage in (tree.get("curriculum", {}).get("stages") or {}).values():
         for key, default in LATER_STAGE_KEYS.items():  # a run from before these keys is the same run
             if key in stage and stage[key] == default:

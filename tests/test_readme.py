@@ -6,7 +6,8 @@ whose stage lengths and trial counts are shrunk), in README order, so that `comp
 runs/...` reads what the commands before it wrote. Appended overrides shrink episodes
 (env.time_limit) and evaluations and keep single runs in directories of their own.
 Synopsis lines (with <placeholders> or [options]) are not runnable and are skipped, as is
-the SLURM line (no cluster here; the same line with submitit_local runs) and the lines marked
+the SLURM line (no cluster here; the same line with submitit_local runs), the Ray line (it joins a
+running cluster: tests/test_ray.py starts one) and the lines marked
 "the study loop", which tests/test_studies.py runs unshrunk.
 """
 import os
@@ -53,7 +54,8 @@ def scratch_project(tmp):
 
 def test_every_readme_command_line_runs(tmp_path):
     commands = readme_commands()
-    runnable = [c for c in commands if not re.search(r"<\w|\[", c) and "submitit_slurm" not in c]
+    runnable = [c for c in commands if not re.search(r"<\w|\[", c) and "submitit_slurm" not in c
+                and "hydra/launcher=ray" not in c]  # tests/test_ray.py starts a cluster for that one
     assert len(runnable) >= 20, runnable
     scratch_project(tmp_path)
     env = {**os.environ, "MUJOCO_GL": "disable"}

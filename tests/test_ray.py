@@ -1,0 +1,105 @@
+"""hydra/launcher=ray (hydra-ray-launcher) on a Ray cluster started here: the same rows as joblib, and a
+cluster stopped mid-study then started again continues the study from its checkpoints."""
+import csv
+import hashlib
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from curriculum.checkpoint import read as read_checkpoint
+from tests.cli import ROOT
+
+STUDY = ["-m", "+experiment=paper_env2", "agent=ppo", "reward=sparse", "env.time_limit=1.0", "sim.num_envs=4",
+         "eval.every=4", "eval.episodes=2", "checkpoint_every=4", "progress=false", "sim.nthread=1"]
+# token authentication off: a cluster of this machine only (a real cluster keeps it: docs/reference/launcher.md)
+ENV = {**os.environ, "MUJOCO_GL": "disable", "RAY_AUTH_MODE": "disabled", "RAY_USAGE_STATS_ENABLED": "0"}
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def ray(*args, tmp):
+    exe = Path(sys.executable).with_name("ray")
+    return subprocess.run([str(exe), *args], env=ENV, cwd=tmp, capture_output=True, text=True, timeout=180)
+
+
+@pytest.fixture
+def cluster(tmp_path):
+    port, temp = free_port(), Path(f"/tmp/ray{os.getpid()}")  # Ray's socket paths must be short
+
+    def start():
+        res = ray("start", "--head", f"--port={port}", "--num-cpus=2", "--include-dashboard=false",
+                  f"--temp-dir={temp}", tmp=tmp_path)
+        assert res.returncode == 0, res.stderr[-2000:]
+
+    def stop():
+        ray("stop", "--force", tmp=tmp_path)
+
+    start()
+    yield f"127.0.0.1:{port}", start, stop
+    stop()
+
+
+def on_ray(address):
+    # connecting to a running cluster: the plugin's object_store_memory default must not be sent
+    return ["hydra/launcher=ray", f"hydra.launcher.ray.init.address={address}",
+            "+hydra.launcher.ray.init.object_store_memory=null"]
+
+
+def study(args, sweep, **kw):
+    return subprocess.run([sys.executable, "run.py", *STUDY, *args, f"hydra.sweep.dir={sweep}"], cwd=ROOT, env=ENV,
+                          capture_output=True, text=True, timeout=900, **kw)
+
+
+def rows(path):
+    with open(path) as f:
+        return [{k: v for k, v in r.items() if k != "wall_seconds"} for r in csv.DictReader(f)]
+
+
+def digest(d: Path) -> str:
+    return hashlib.sha256(b"".join((d / n).read_bytes() for n in ("metrics.csv", "eval.csv", "summary.json"))).hexdigest()
+
+
+def test_a_study_on_ray_gives_joblibs_rows_and_continues_after_the_cluster_stops(cluster, tmp_path):
+    """Seed 0 runs to its end on Ray; then seeds 0 and 1, and the cluster stops with seed 1 under way;
+    started again, the same command skips seed 0 and resumes seed 1; both equal joblib's jobs."""
+    address, start, stop = cluster
+    sweep, ref, length = tmp_path / "ray", tmp_path / "joblib", "curriculum.stages.train.episodes=24"
+    res = study([*on_ray(address), "seed=0", length], sweep)
+    assert res.returncode == 0, res.stderr[-3000:]
+    (done,) = sweep.glob("*seed=0*")
+    before = digest(done)
+    proc = subprocess.Popen([sys.executable, "run.py", *STUDY, *on_ray(address), "seed=0,1", length,
+                             f"hydra.sweep.dir={sweep}"], cwd=ROOT, env=ENV,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 300
+    while time.time() < deadline:
+        ck = next(sweep.glob("*seed=1*/checkpoints/last.pt"), None)
+        try:
+            if ck and read_checkpoint(ck, "test")["progress"]["episodes"] >= 8:
+                break
+        except Exception:
+            pass
+        time.sleep(0.05)
+    stop()
+    proc.wait(timeout=120)
+    (killed,) = sweep.glob("*seed=1*")
+    assert not (killed / "summary.json").exists(), "seed 1 finished before the cluster stopped"
+    start()
+    res = study([*on_ray(address), "seed=0,1", length], sweep)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert digest(done) == before  # finished: not run again
+    assert "resuming from its checkpoint" in (killed / "run.log").read_text()
+    res = study(["hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "seed=0,1", length], ref)
+    assert res.returncode == 0, res.stderr[-3000:]
+    for job in (done, killed):
+        for name in ("metrics.csv", "eval.csv", "updates.csv"):
+            assert rows(job / name) == rows(ref / job.name / name), (job.name, name)
