@@ -80,17 +80,21 @@ def test_a_study_on_ray_gives_joblibs_rows_and_continues_after_the_cluster_stops
     proc = subprocess.Popen([sys.executable, "run.py", *STUDY, *on_ray(address), "seed=0,1", length,
                              f"hydra.sweep.dir={sweep}"], cwd=ROOT, env=ENV,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 300
-    while time.time() < deadline:
+    deadline, caught = time.time() + 600, False
+    while time.time() < deadline and not caught:
         ck = next(sweep.glob("*seed=1*/checkpoints/last.pt"), None)
         try:
-            if ck and read_checkpoint(ck, "test")["progress"]["episodes"] >= 8:
-                break
+            caught = bool(ck) and read_checkpoint(ck, "test")["progress"]["episodes"] >= 8
         except Exception:
             pass
         time.sleep(0.05)
+    assert caught, "seed 1 wrote no checkpoint at 8 episodes within 10 minutes"
     stop()
-    proc.wait(timeout=120)
+    try:  # the driver gives up on a cluster that went away after Ray's reconnect timeout, or is killed
+        proc.wait(timeout=90)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
     (killed,) = sweep.glob("*seed=1*")
     assert not (killed / "summary.json").exists(), "seed 1 finished before the cluster stopped"
     start()
