@@ -1,7 +1,7 @@
 """Copy a study's compact results into the repository: python -m results.publish SRC DST
 
 For every run directory below SRC (a sweep or study dir), DST/<the run's path below SRC>/
-gets .hydra/config.yaml (and overrides.yaml), summary.json, stages.json, eval.csv,
+gets .hydra/config.yaml (and overrides.yaml), summary.json, stages.json, eval.csv, provenance.json, rerun.json,
 trial.json if any, and metrics.csv, updates.csv and curriculum.csv gzip-compressed (compare.py reads
 the .gz files as they are). Logs are left out. Runs without a
 summary.json (still running or killed) are copied too, so a table of a study in
@@ -28,7 +28,8 @@ from curriculum.run_dir import write_atomic
 from results.checkpoint_store import REF, Store, StoreError
 from results.load import run_dirs
 
-COPY = (".hydra/config.yaml", ".hydra/overrides.yaml", "summary.json", "stages.json", "eval.csv", "trial.json")
+COPY = (".hydra/config.yaml", ".hydra/overrides.yaml", "summary.json", "stages.json", "eval.csv", "trial.json",
+        "provenance.json", "rerun.json")  # what made each run, and (a rerun) its source
 COMPRESS = ("metrics.csv", "updates.csv", "curriculum.csv")
 
 
