@@ -13,7 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from curriculum.checkpoint import read as read_checkpoint
+from curriculum.checkpoint import from_bytes, read as read_checkpoint
+from results.checkpoint_store import Store
 from tests.cli import ROOT, doc_lines, kill_when, run
 
 TINY = ["env.time_limit=0.5", "sim.num_envs=2", "eval.every=2", "eval.episodes=2", "progress=false"]
@@ -310,12 +311,14 @@ def test_sigterm_to_continue_studies_checkpoints_each_running_job_at_its_last_ro
     assert "Killed" not in out  # the publisher is disowned: bash reports nothing when it is killed
     published = sorted((tmp_path / "published" / "tiny").glob("*seed=*"))
     assert len(published) == 2
-    for job in published:  # each run's own directory and its published copy end at its checkpoint
+    store = Store(tmp_path / "published" / "tiny")  # in no repository: .stepwise-checkpoints/ beside it
+    for job in published:  # each run's own directory and its stored checkpoint end at its last row
         own = tmp_path / "runs" / "paper_env2" / job.name
-        ck = read_checkpoint(job / "checkpoints" / "last.pt", "test")
+        data = store.fetch(job / "checkpoints" / "last.pt")
+        assert data == (own / "checkpoints" / "last.pt").read_bytes() and not (job / "checkpoints").exists()
+        ck = from_bytes(data, job)
         kept = len(rows(own / "metrics.csv"))
         assert 20 <= kept < 400 and ck["progress"]["episodes"] == kept and ck["mid_stage"]
-        assert (job / "checkpoints" / "last.pt").read_bytes() == (own / "checkpoints" / "last.pt").read_bytes()
         assert not (own / "summary.json").exists()
     alive = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True).stdout.split()
     assert not alive, f"processes still running: {alive}"
