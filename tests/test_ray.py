@@ -72,7 +72,7 @@ def test_a_study_on_ray_gives_joblibs_rows_and_continues_after_the_cluster_stops
     """Seed 0 runs to its end on Ray; then seeds 0 and 1, and the cluster stops with seed 1 under way;
     started again, the same command skips seed 0 and resumes seed 1; both equal joblib's jobs."""
     address, start, stop = cluster
-    sweep, ref, length = tmp_path / "ray", tmp_path / "joblib", "curriculum.stages.train.episodes=24"
+    sweep, ref, length = tmp_path / "ray", tmp_path / "joblib", "curriculum.stages.train.episodes=200"
     res = study([*on_ray(address), "seed=0", length], sweep)
     assert res.returncode == 0, res.stderr[-3000:]
     (done,) = sweep.glob("*seed=0*")
