@@ -51,6 +51,7 @@ class Store:
             except (StoreError, FileNotFoundError):  # no repository: a directory beside the published one
                 self.directory = published.parent / LOCAL
         self.base = published
+        self._listing = None  # the ref's files, listed once per store until replace() changes them
 
     def key(self, path: Path) -> str:
         """path (below the published directory) as the store's key."""
@@ -59,6 +60,11 @@ class Store:
 
     def _ref_files(self) -> Dict[str, str]:
         """key -> blob id of every file the ref holds (none before the first publish)."""
+        if self._listing is None:
+            self._listing = self._list_ref()
+        return self._listing
+
+    def _list_ref(self) -> Dict[str, str]:
         try:
             listing = _git(self.root, "ls-tree", "-r", "-z", REF)
         except StoreError:
@@ -99,6 +105,7 @@ class Store:
                       env={"GIT_AUTHOR_NAME": "stepwise", "GIT_AUTHOR_EMAIL": "stepwise@localhost",
                            "GIT_COMMITTER_NAME": "stepwise", "GIT_COMMITTER_EMAIL": "stepwise@localhost"})
         _git(self.root, "update-ref", REF, commit.decode().strip())
+        self._listing = None
         return size
 
     def fetch(self, path: Path) -> Optional[bytes]:
