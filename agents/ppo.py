@@ -61,6 +61,7 @@ class PPOConfig:
     normalize_reward: bool = True
     value_norm: bool = False
     init_std: float = 0.6
+    min_std: float = 0.0  # a floor under the std (0: none); the log std is clamped, so below it no gradient
     squash: str = "tanh"
     bootstrap_truncated: bool = True
     bf16: bool = False
@@ -83,6 +84,8 @@ class PPO(Agent):
                 raise ConfigError(f"agent.{key}={getattr(cfg, key)}: must be in [0, 1]")
         if cfg.lr_anneal_steps < 0 or cfg.ent_coef < 0 or cfg.vf_coef < 0:
             raise ConfigError("agent.lr_anneal_steps, agent.ent_coef and agent.vf_coef must be >= 0")
+        if not 0.0 <= cfg.min_std < cfg.init_std:
+            raise ConfigError(f"agent.min_std={cfg.min_std}: must be >= 0 and below agent.init_std={cfg.init_std}")
         if cfg.target_kl is not None and cfg.target_kl <= 0:
             raise ConfigError(f"agent.target_kl={cfg.target_kl}: must be > 0 or null")
 
@@ -144,8 +147,12 @@ class PPO(Agent):
             v = v * float(self.value_norm.std) + float(self.value_norm.mean)
         return v
 
+    def _log_std(self, attackers: int) -> torch.Tensor:
+        log_std = per_attacker(self.log_std, attackers)
+        return log_std.clamp(min=float(np.log(self.cfg.min_std))) if self.cfg.min_std > 0 else log_std
+
     def _std(self, attackers: int) -> torch.Tensor:
-        return per_attacker(self.log_std, attackers).exp()
+        return self._log_std(attackers).exp()
 
     def _normalised(self, obs: np.ndarray) -> torch.Tensor:
         x = self.obs_norm(obs) if self.cfg.normalize_obs else np.asarray(obs, np.float32)
@@ -157,7 +164,7 @@ class PPO(Agent):
         if self.cfg.normalize_obs:
             self.obs_norm.update(obs)
         x = self._normalised(obs)
-        mean, log_std = self.actor(x), per_attacker(self.log_std, x.shape[1])
+        mean, log_std = self.actor(x), self._log_std(x.shape[1])
         z = torch.from_numpy(self.rng.standard_normal(mean.shape, dtype=np.float32))
         u = mean + log_std.exp() * z
         logp = (-0.5 * z ** 2 - log_std - 0.5 * np.log(2 * np.pi)).sum(-1)  # Normal(mean, std) at u
@@ -288,7 +295,7 @@ class PPO(Agent):
         var = float(returns.var())
         old_value = flat("value")
         stats["explained_variance"] = float("nan") if var == 0 else 1 - float((returns - old_value).var()) / var
-        stats.update(std=float(self.log_std.detach().exp().mean()), lr=self.opt.param_groups[0]["lr"],
+        stats.update(std=float(self._std(1).detach().mean()), lr=self.opt.param_groups[0]["lr"],
                      epochs=epoch + 1)
         return stats
 

@@ -250,3 +250,20 @@ def test_values_are_the_critics_mean_over_attackers_in_reward_units_and_change_n
         else:
             expected = a.value_net(x).squeeze(-1).mean(1).double().numpy()
     np.testing.assert_allclose(a.values(obs), expected, rtol=1e-6)
+
+
+def test_ppo_min_std_is_a_floor_the_learned_std_cannot_fall_through():
+    # the bandit above shrinks PPO's std as it learns; a floor holds it and the samples' spread
+    def learn(**over):
+        agent = make_agent({**SMALL["ppo"], "squash": "clip", **over}, obs_dim=1, num_envs=16, act_dim=1)
+        obs, stats = np.ones((16, 2, 1)), None
+        for _ in range(400):
+            a = agent.act(obs)
+            stats = step(agent, obs, a, -((a[..., 0] - 0.0) ** 2).sum(1), np.ones(16, bool)) or stats
+        spread = agent.policy(np.ones((4000, 2, 1)), greedy=False, rng=np.random.default_rng(0)).std()
+        return stats["std"], spread
+    free, floored = learn(), learn(min_std=0.4)
+    assert free[0] < 0.4 and free[1] < 0.4, free
+    assert floored[0] >= 0.4 - 1e-6 and 0.35 < floored[1], floored
+    with pytest.raises(ConfigError, match="agent.min_std=0.6"):
+        make_agent({**SMALL["ppo"], "min_std": 0.6}, obs_dim=1, num_envs=16, act_dim=1)

@@ -31,6 +31,7 @@ obs_norm: slots            # S: slots = flags unscaled, defender slots from pres
 normalize_reward: true     # C: divide by the running std of the discounted return
 value_norm: false          # M: normalise the critic's targets (running mean/std)
 init_std: 0.6              # S: CleanRL starts at 1.0, which with clip grew to 2.4 here (bang-bang, no learning)
+min_std: 0.0               # S: a floor under the std (0: none), against the collapse seen on Env 3 (README)
 squash: tanh               # S: CleanRL clips; on Env 3 / 0 defenders clip stayed at 1-4% over 3300 episodes,
                            #    tanh with std 0.6 rose to 11% at 1000 (then fell as the std collapsed to 0.2)
 bootstrap_truncated: true  # S: at the time limit add gamma V(final obs) (CleanRL does not)
