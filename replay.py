@@ -1,7 +1,9 @@
 """Watch a run's policy: python replay.py <run dir> [--checkpoint PATH] [--episodes 4]
-[--defenders K] [--seed S] [--out DIR] [--no-video] [--frame-every 4] [--size 320x240]
+[--defenders K] [--opponents SPEC] [--opponent-speed S] [--seed S] [--out DIR] [--no-video]
+[--frame-every 4] [--size 320x240]
 
-Plays episodes on the run's final task (or with K defenders) on the composer backend and
+Plays episodes on the run's final task (or with K defenders, playing the --opponents policies:
+a name or a YAML list, as env.opponents takes) on the composer backend and
 writes, to --out (default <run dir>/replay/):
   episode_<k>.png  top-down: the pitch and goals, every walker's path, the ball's path,
                    each touch (where a contact began) marked with who touched, how the
@@ -32,13 +34,17 @@ class ReplayError(RuntimeError):
     """Bad input: the message says what is wrong."""
 
 
-def load_policy(run_dir: Path, checkpoint: Path, defenders):
+def load_policy(run_dir: Path, checkpoint: Path, defenders, opponents=None, speed=None):
+    import yaml
     from config_error import ConfigError
     from curriculum.evaluation import saved_policy
     from curriculum.run_dir import RunDirError
 
     try:
-        cfg, env, agent = saved_policy(run_dir, checkpoint, defenders)
+        opponents = None if opponents is None else yaml.safe_load(opponents)
+        cfg, env, agent = saved_policy(run_dir, checkpoint, defenders, opponents, speed)
+    except yaml.YAMLError:
+        raise ReplayError(f"--opponents {opponents!r}: not a name or a YAML list such as '[keeper, chase]'") from None
     except (RunDirError, ConfigError) as e:
         raise ReplayError(str(e)) from None
     return cfg, env, agent, cfg.eval.greedy
@@ -132,6 +138,8 @@ def main(argv=None) -> int:
     p.add_argument("--checkpoint", type=Path, help="default: <run dir>/checkpoints/last.pt")
     p.add_argument("--episodes", type=int, default=4)
     p.add_argument("--defenders", type=int, help="default: the run's final stage")
+    p.add_argument("--opponents", help="the defenders' policies, as env.opponents (default: the final task's)")
+    p.add_argument("--opponent-speed", type=float, help="as env.opponent_speed (default: the final task's)")
     p.add_argument("--seed", type=int, default=0, help="episode k uses seed S + k")
     p.add_argument("--out", type=Path, help="default: <run dir>/replay")
     p.add_argument("--no-video", action="store_true", help="the PNGs only")
@@ -148,7 +156,8 @@ def main(argv=None) -> int:
             raise ReplayError(f"--size {args.size}: expected WIDTHxHEIGHT, e.g. 320x240") from None
         if not args.run_dir.is_dir():
             raise ReplayError(f"{args.run_dir}: no such run directory")
-        cfg, env_cfg, agent, greedy = load_policy(args.run_dir, args.checkpoint, args.defenders)
+        cfg, env_cfg, agent, greedy = load_policy(args.run_dir, args.checkpoint, args.defenders, args.opponents,
+                                                  args.opponent_speed)
     except ReplayError as e:
         print(f"replay.py: error: {e}", file=sys.stderr)
         return 2
@@ -163,7 +172,9 @@ def main(argv=None) -> int:
                 raise
             video, why = False, f"{type(e).__name__}: {str(e).splitlines()[0][:120]}"
             ep = play(env_cfg, agent, greedy, args.seed + k, args.frame_every, size, False)
-        title = f"{args.run_dir.name}: {env_cfg.defenders} defender(s), seed {args.seed + k}"
+        from opponents import label, resolve
+        against = label(resolve(env_cfg.opponents, env_cfg.opponent_speed, env_cfg.defenders, env_cfg.max_defenders))
+        title = f"{args.run_dir.name}: {env_cfg.defenders} defender(s) ({against}), seed {args.seed + k}"
         draw(ep, out / f"episode_{k}.png", title)
         written = [f"episode_{k}.png"]
         if ep["frames"]:

@@ -9,7 +9,8 @@
 
 One agent per attacker ("attacker_0", "attacker_1"), observations the 77-number layout
 of envs/layout.py (float32), actions in [-1, 1]^3. Both receive the team reward of the
-chosen preset (conf/reward/). An episode *terminates* on a goal, an own goal or (with
+chosen preset (conf/reward/). The defenders play the preset's `opponents` (env4: a keeper
+and a chaser; `opponents="chase"` overrides it), scripted from the physics, not agents here. An episode *terminates* on a goal, an own goal or (with
 ball_out=end) the ball leaving the field, and is *truncated* at the time limit. It runs
 on the composer backend (the reference), one environment.
 """
@@ -33,13 +34,20 @@ from rewards import Reward, RewardConfig
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
 
-def _preset(group: str, name: str, schema, overrides=None):
-    """conf/<group>/<name>.yaml with `overrides` (nested dicts), typed by `schema`."""
+def _load(group: str, name: str):
+    """conf/<group>/<name>.yaml with the presets its Hydra `defaults` list names merged under it."""
     path = CONF / group / f"{name}.yaml"
     if not path.exists():
         known = ", ".join(sorted(p.stem for p in (CONF / group).glob("*.yaml")))
         raise ConfigError(f"{group}={name!r}: no such preset; known: {known}")
-    base = OmegaConf.merge(OmegaConf.structured(schema), OmegaConf.load(path))
+    node = OmegaConf.load(path)
+    parents = [d for d in node.pop("defaults", []) if d != "_self_"]  # env4: defaults [env3, _self_]
+    return OmegaConf.merge(*(_load(group, p) for p in parents), node)
+
+
+def _preset(group: str, name: str, schema, overrides=None):
+    """conf/<group>/<name>.yaml with `overrides` (nested dicts), typed by `schema`."""
+    base = OmegaConf.merge(OmegaConf.structured(schema), _load(group, name))
     for key in overrides or {}:
         if key not in base:
             raise ConfigError(f"{group}.{key}: the scenario has no option {key!r}; it has: {', '.join(base)}")
@@ -81,6 +89,7 @@ class SoccerParallelEnv(ParallelEnv):
         if seed is not None:  # start positions come from the task's Generator, physics noise from composer's
             self.scenario.task.rng = np.random.default_rng(seed)
             self.scenario.env.random_state.seed(seed)
+            self.scenario.team.reseed([seed])  # the scripted defenders' action noise
         self.agents = list(self.possible_agents)
         obs = self.scenario.reset()
         return self._obs(obs), {a: {} for a in self.agents}

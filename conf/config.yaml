@@ -19,6 +19,7 @@ eval:
   every: 500              # training episodes between evaluations on the final task; 0 = off
   episodes: 32
   greedy: false
+  opponents: []           # a fixed panel of defenders every evaluation plays (README: opponents)
 
 hydra:
   run:

@@ -31,9 +31,45 @@ def play_episodes(agent, env_cfg, sim, episodes: int, seed: int, greedy: bool, r
     return success, ret, length
 
 
-def saved_policy(run_dir: Path, checkpoint: Path = None, defenders: int = None):
+PANEL_KEYS = ("name", "opponents", "opponent_speed")
+
+
+def final_task(cfg):
+    """The task evaluation plays: the final stage's last task (curriculum/stages.py)."""
+    from curriculum.stages import scaled_stages, stage_tasks
+    name, last = scaled_stages(cfg.curriculum)[-1]
+    return stage_tasks(cfg.env, last, name)[-1]
+
+
+def panel(cfg) -> list:
+    """(label, env) per member of eval.opponents: the final task with that member's defenders,
+    or [] without a panel. ConfigError names the first bad entry."""
+    from config_error import ConfigError
+    from opponents import label, resolve
+    if not cfg.eval.opponents:
+        return []
+    env, out = final_task(cfg).env, []
+    for k, entry in enumerate(cfg.eval.opponents):
+        where = f"eval.opponents[{k}]"
+        entry = dict(entry.items()) if hasattr(entry, "items") else {"opponents": entry}
+        unknown = sorted(set(entry) - set(PANEL_KEYS))
+        if unknown:
+            raise ConfigError(f"{where}.{unknown[0]}: unknown panel key; allowed: {', '.join(PANEL_KEYS)}")
+        member = dataclasses.replace(env, opponents=entry.get("opponents", "still"),
+                                     opponent_speed=entry.get("opponent_speed", 1.0))
+        slots = resolve(member.opponents, member.opponent_speed, member.defenders, member.max_defenders, where)
+        name = str(entry.get("name") or label(slots))
+        if name in [n for n, _ in out]:
+            raise ConfigError(f"{where}: a second member named {name!r}; give it another `name`")
+        out.append((name, member))
+    return out
+
+
+def saved_policy(run_dir: Path, checkpoint: Path = None, defenders: int = None, opponents=None,
+                 opponent_speed: float = None):
     """A run's config, the env its evaluations play (the final stage's last task, or with
-    `defenders`) and its agent with the weights of `checkpoint` (default checkpoints/last.pt).
+    `defenders`, `opponents`, `opponent_speed` in its place) and its agent with the weights of
+    `checkpoint` (default checkpoints/last.pt).
     Bad input raises RunDirError or ConfigError with one line."""
     from agents import make_agent
     from config_error import ConfigError
@@ -61,6 +97,11 @@ def saved_policy(run_dir: Path, checkpoint: Path = None, defenders: int = None):
         if not 0 <= defenders <= env.max_defenders:
             raise ConfigError(f"--defenders {defenders}: allowed 0..{env.max_defenders}")
         env.defenders = defenders
+    if opponents is not None or opponent_speed is not None:
+        from opponents import resolve
+        env.opponents = env.opponents if opponents is None else opponents
+        env.opponent_speed = env.opponent_speed if opponent_speed is None else opponent_speed
+        resolve(env.opponents, env.opponent_speed, env.defenders, env.max_defenders, "--opponents/--opponent-speed: env")
     agent = make_agent(cfg.agent, layout.obs_dim(env.max_defenders, env.history_obs), cfg.sim.num_envs,
                        seed=cfg.seed, obs_spec=layout.spec(env.max_defenders, env.history_obs))
     agent.load_state_dict(state["agent"])

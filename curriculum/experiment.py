@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, Optional
+from typing import Any, Dict, List, Optional
 
 from agents import agent_config
 from curriculum.stages import CurriculumConfig, validate_curriculum
@@ -37,6 +37,9 @@ class EvalConfig:
     every: int = 500  # training episodes between evaluations; 0 turns evaluation off
     episodes: int = 32  # episodes per evaluation (run in parallel)
     greedy: bool = False  # true: the policy's mean action; false: sampled actions
+    # a fixed panel of defenders every evaluation plays on the final task (curriculum/evaluation.py):
+    # entries {opponents: ..., opponent_speed: ..., name: ...}; [] = the final task as it is
+    opponents: List[Any] = field(default_factory=list)
 
 
 @dataclass
@@ -85,6 +88,8 @@ def validate(cfg: ExperimentConfig) -> ExperimentConfig:
     if cfg.eval.every < 0 or cfg.eval.episodes < 1:
         raise ConfigError(f"eval.every={cfg.eval.every}, eval.episodes={cfg.eval.episodes}: "
                           "every must be >= 0 and episodes >= 1")
+    from curriculum.evaluation import panel
+    panel(cfg)
     if cfg.checkpoint_every < 1:
         raise ConfigError(f"checkpoint_every={cfg.checkpoint_every}: must be >= 1")
     return cfg

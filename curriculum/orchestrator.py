@@ -20,7 +20,7 @@ from tqdm import tqdm
 from agents import Transition, make_agent
 from agents.base import Agent
 from config_error import ConfigError
-from curriculum.evaluation import play_episodes
+from curriculum.evaluation import panel, play_episodes
 from curriculum.experiment import ExperimentConfig
 from curriculum.promotion import Promotion
 from curriculum.restart import digest, full_config
@@ -38,6 +38,7 @@ from rewards import Reward, RewardConfig, TaskRewards
 CURRICULUM_COLUMNS = ["row", "episode", "stage", "stage_name", "sampler", "rehearse"]  # + per task
 EVAL_COLUMNS = ["eval", "episode", "stage", "stage_name", "final_stage_episode", "env_steps", "sim_seconds",
                 "success_rate", "mean_return", "mean_length"]
+PANEL_COLUMNS = ["success", "return", "length"]  # per member of eval.opponents: success_<member>, ...
 
 
 class TrainingError(RuntimeError):
@@ -99,6 +100,8 @@ class Orchestrator:
                               for tasks in self.stage_tasks]
         self.eval_task = own[-1][-1]  # the final stage's last task: what evaluation plays
         self.eval_reward = Reward(stage_reward(cfg.reward, self.eval_task.reward))
+        # eval.opponents: every evaluation plays each member; eval.csv has a column set per member
+        self.panel = panel(cfg) or [(None, self.eval_task.env)]
         self.terms = sorted({t for r in self.stage_rewards for t in r.names})
         self.task_names = list(dict.fromkeys(t.name for o in own for t in o))
         self.columns = (["episode", "stage", "stage_name", "stage_episode", "task", "env_steps", "length",
@@ -136,7 +139,8 @@ class Orchestrator:
                                             resumed=checkpoint is not None)
         # rows the checkpoint accounts for are kept; later ones are replayed (0 on a fresh run)
         self.metrics = CsvLog(self.run_dir / "metrics.csv", self.columns, keep_rows=self.state["episodes"])
-        self.evals = CsvLog(self.run_dir / "eval.csv", EVAL_COLUMNS, keep_rows=self.state["evals"])
+        self.evals = CsvLog(self.run_dir / "eval.csv", EVAL_COLUMNS + [
+            f"{k}_{m}" for m, _ in self.panel if m is not None for k in PANEL_COLUMNS], keep_rows=self.state["evals"])
         self.updates = CsvLog(self.run_dir / "updates.csv", ["update", "episode", "env_steps",
                                                              *self.agent.stats_keys],
                               keep_rows=self.state["updates"])
@@ -341,12 +345,15 @@ class Orchestrator:
                                 f"the last good checkpoint is {self.run_dir / 'checkpoints/last.pt'}")
 
     def _evaluate(self, si: int, name: str, stage_episodes: int) -> None:
-        """N episodes on the final stage's scenario, from fresh environments."""
+        """N episodes on the final stage's scenario (on each eval.opponents member), from fresh environments."""
         cfg, st = self.cfg, self.state
         k = st["evals"]
-        success, ret, length = play_episodes(self.agent, self.eval_task.env, cfg.sim, cfg.eval.episodes,
-                                             10_000_019 + cfg.seed * 1000 + k, cfg.eval.greedy,
-                                             np.random.default_rng([cfg.seed, k, 17]), self.eval_reward)
+        members = {}
+        for member, env in self.panel:  # every member from the same start positions (paired)
+            members[member] = play_episodes(self.agent, env, cfg.sim, cfg.eval.episodes,
+                                            10_000_019 + cfg.seed * 1000 + k, cfg.eval.greedy,
+                                            np.random.default_rng([cfg.seed, k, 17]), self.eval_reward)
+        success, ret, length = (np.mean([m[j].mean() for m in members.values()]) for j in range(3))
         final = si == len(self.stages) - 1
         rate = float(success.mean())
         st["evals"] += 1
@@ -358,7 +365,11 @@ class Orchestrator:
         row = {"eval": k, "episode": scheduled, "stage": si, "stage_name": name,
                "final_stage_episode": max(stage_episodes - late, 0) if final else 0, "env_steps": st["env_steps"],
                "sim_seconds": round(st["sim_seconds"], 3),
-               "success_rate": rate, "mean_return": float(ret.mean()), "mean_length": float(length.mean())}
+               "success_rate": rate, "mean_return": float(ret), "mean_length": float(length)}
+        for member, (m_success, m_ret, m_length) in members.items():
+            if member is not None:
+                row.update({f"success_{member}": float(m_success.mean()), f"return_{member}": float(m_ret.mean()),
+                            f"length_{member}": float(m_length.mean())})
         self.evals.write(row)
         self.log.evaluation(row)
         self.evals.flush()

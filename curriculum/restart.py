@@ -22,6 +22,8 @@ from curriculum.stages import LATER_STAGE_KEYS
 VOLATILE = ("resume", "progress", "checkpoint_every", "trial", "sim.nthread", "sim.torch_threads",
             "logger.views", "logger.tracking_uri", "logger.experiment")
 DONE = ("finished", "failed", "pruned")  # a summary with one of these is final: rerunning repeats it
+# keys added after runs were published: at these defaults they are not part of a run's identity
+LATER_KEYS = {"env.opponents": "still", "env.opponent_speed": 1.0, "eval.opponents": []}
 
 
 def full_config(cfg) -> dict:
@@ -38,6 +40,10 @@ def config_record(cfg) -> dict:
         for p in path:
             node = node.get(p, {})
         node.pop(last, None)
+    for key, default in LATER_KEYS.items():
+        section, last = key.split(".")
+        if tree.get(section, {}).get(last, default) == default:
+            tree.get(section, {}).pop(last, None)
     for stage in (tree.get("curriculum", {}).get("stages") or {}).values():
         for key, default in LATER_STAGE_KEYS.items():  # a run from before these keys is the same run
             if key in stage and stage[key] == default:

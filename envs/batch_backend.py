@@ -16,8 +16,9 @@ from envs import layout
 from envs.composer_backend import ComposerScenario
 from envs.config import EnvConfig
 from envs.events import combine, distances
-from envs.scene import THROW_IN_Z, off_pitch
+from envs.scene import THROW_IN_Z, goal_mouth, off_pitch
 from envs.start import sample_start, steer_angle
+from opponents import Scene, Team
 
 _VEL = mujoco.mjtStage.mjSTAGE_VEL.value
 _NONE = mujoco.mjtStage.mjSTAGE_NONE.value
@@ -121,6 +122,14 @@ class BatchVecEnv:
             self.walkers.append(dict(root=root, frame=ph.bind(w.frame).element_id,
                                      steer=int(ph.bind(w.mjcf_model.find("joint", "steer")).qposadr),
                                      joints=ph.bind(w.mjcf_model.find_all("joint")).qposadr))
+        # the defenders' policies (opponents/): their actuators and what their Scene reads
+        self.def_act = np.concatenate([ph.bind(w.actuators).element_id for w in task.defenders] or [[]]).astype(int)
+        self.def_root = np.array([ph.bind(w.root_body).element_id for w in task.defenders], int)
+        self.def_steer = np.array([ph.bind(w.mjcf_model.find("joint", "steer")).dofadr for w in task.defenders], int)
+        # their root x, y velocity columns; pinned defenders have none
+        self.def_vel = None if cfg.pin_defenders or not task.defenders else np.array(
+            [ph.bind(w._root_joints[:2]).dofadr for w in task.defenders], int)
+        self.own_goal = goal_mouth(a)
         self.body_pos = self.batch.expand("body_pos") if cfg.pin_defenders and task.defenders else None
         # a task with fewer defenders takes the others out of play (envs.scene.ScenarioTask.place)
         self.ghosts = None
@@ -130,6 +139,7 @@ class BatchVecEnv:
             self.contacts = (self.model.geom_contype.copy(), self.model.geom_conaffinity.copy())
         seeds = np.random.SeedSequence(seed).generate_state(num_envs)
         self.rngs = [np.random.default_rng(int(s)) for s in seeds]
+        self.team = Team(self.tasks, seeds, cfg.defenders)
         self.prev_action = np.zeros((num_envs, 2, 3))
         self.steps = np.zeros(num_envs, int)
         self.touched = np.zeros((num_envs, 2), bool)
@@ -193,6 +203,8 @@ class BatchVecEnv:
         n = self.num_envs
         actions = np.clip(actions, -1.0, 1.0)
         self.ctrl[:, self.act_idx] = actions.reshape(n, -1)
+        if self.team.moves:  # from the state this step starts in, before any throw-in (as composer)
+            self.ctrl[:, self.def_act] = self.team.act(self._scene(), self.task).reshape(n, -1)
         self.prev_action[:] = actions
         if self.cfg.ball_out == "throw_in" and self.off_court.any():
             self._throw_in(np.flatnonzero(self.off_court))
@@ -221,6 +233,17 @@ class BatchVecEnv:
             self._reset_ids(done)
             obs[done] = self._observe()[done]
         return obs, events, final_obs
+
+    def _scene(self) -> Scene:
+        return Scene.from_arrays(self.geom_xpos[:, self.ball_geom, :2], self.qvel[:, self.ball_dof:self.ball_dof + 2],
+                                 self.xpos[:, self.def_root], self.xmat[:, self.def_root], self._def_velocity(),
+                                 self.qvel[:, self.def_steer],
+                                 self.xpos[:, self.L.root, :2], self.own_goal)
+
+    def _def_velocity(self) -> np.ndarray:
+        if self.def_vel is None:  # pinned defenders do not move
+            return np.zeros((self.num_envs, len(self.def_root), 2))
+        return self.qvel[:, self.def_vel]
 
     def _positions(self):
         """(ball xy (N, 2), attackers' xy (N, 2, 2)): what envs.events.distances needs."""
@@ -264,6 +287,7 @@ class BatchVecEnv:
         return {"state": self.batch.state.copy(), "prev_action": self.prev_action.copy(), "task": self.task.copy(),
                 "steps": self.steps.copy(), "touched": self.touched.copy(),
                 "off_court": self.off_court.copy(), "rngs": [r.bit_generator.state for r in self.rngs],
+                "opponents": self.team.state_dict(),
                 "body_pos": None if self.body_pos is None else self.body_pos.copy()}
 
     def load_state_dict(self, s: dict) -> None:
@@ -276,6 +300,7 @@ class BatchVecEnv:
         self.touched[:], self.off_court[:] = s["touched"], s["off_court"]
         for r, st in zip(self.rngs, s["rngs"]):
             r.bit_generator.state = st
+        self.team.load_state_dict(s.get("opponents"))  # checkpoints before opponents/ have none
         self.batch.forward()  # derived arrays (xpos, ...) follow the restored state
 
     def close(self) -> None:

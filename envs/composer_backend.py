@@ -5,13 +5,14 @@ import re
 from dataclasses import fields
 
 import numpy as np
-from dm_control import composer
+from dm_control import composer, mjcf
 from dm_control.locomotion.soccer import team as team_lib
 
 from envs import layout
 from envs.config import EnvConfig
 from envs.events import Events, combine, distances
-from envs.scene import ScenarioTask
+from envs.scene import ScenarioTask, goal_mouth
+from opponents import Scene, Team
 
 
 def _observation(obs_dict: dict, cfg: EnvConfig, defenders: int) -> np.ndarray:
@@ -41,6 +42,8 @@ class ComposerScenario:
                                         strip_singleton_obs_buffer_dim=True,
                                         recompile_mjcf_every_episode=False)
         self._idle = [np.zeros(3) for _ in self.task.defenders]  # motionless defenders
+        self.team = Team(self.tasks, [seed], cfg.defenders)
+        self.own_goal = goal_mouth(self.task.arena)
         self.goal_mid = np.asarray(self.task.arena.away_goal.mid[:2], float)
         self.steps, self.touched = 0, np.zeros(2, bool)
 
@@ -64,10 +67,26 @@ class ComposerScenario:
             layout.fill_history(obs[None], self.touched[None], np.array([self.steps]), self.cfg.max_steps)
         return obs
 
+    def scene(self) -> Scene:
+        """The defenders' view of the physics now, as the batch backend builds it (n = 1)."""
+        ph, task = self.physics, self.task
+        ball_joint = mjcf.get_attachment_frame(task.ball.mjcf_model).freejoint
+        roots = [ph.bind(w.root_body) for w in task.defenders]
+        steer = [ph.bind(w.mjcf_model.find("joint", "steer")).qvel[0] for w in task.defenders]
+        vel = [np.zeros(2) if w.pinned else ph.bind(w._root_joints[:2]).qvel for w in task.defenders]
+        return Scene.from_arrays(ph.bind(task.ball.geom).xpos[None, :2].copy(), ph.bind(ball_joint).qvel[None, :2].copy(),
+                                 np.array([[r.xpos for r in roots]]).reshape(1, -1, 3),
+                                 np.array([[r.xmat for r in roots]]).reshape(1, -1, 9),
+                                 np.array([vel], float).reshape(1, -1, 2), np.array([steer]).reshape(1, -1),
+                                 np.stack([ph.bind(w.root_body).xpos[:2] for w in task.attackers])[None], self.own_goal)
+
     def step_events(self, actions: np.ndarray):
         """actions (2, 3) in [-1, 1] -> obs (2, D) at the step's end, before any reset, and
         the step's Events (arrays over N = 1)."""
-        self._ts = self.env.step(list(np.clip(actions, -1.0, 1.0)) + self._idle)
+        defenders = self._idle
+        if self.team.moves:
+            defenders = list(self.team.act(self.scene(), np.array([self.task_index]))[0])
+        self._ts = self.env.step(list(np.clip(actions, -1.0, 1.0)) + defenders)
         self.steps += 1
         scorer = self.task.arena.detected_goal()
         touched_before = self.touched[None].copy()

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields, replace
-from typing import List, Optional
+from typing import Any, List, Optional
 
 from config_error import ConfigError
 
@@ -48,6 +48,9 @@ class EnvConfig:
     # false: the 77-number layout of the first published runs
     history_obs: bool = True
     pitch_size: List[float] = field(default_factory=lambda: [12.0, 9.0])
+    # the defenders' policy (opponents/): one name for all, or one entry per defender slot
+    opponents: Any = "still"
+    opponent_speed: float = 1.0  # scales every opponent's roll and steer that sets no speed of its own
     start: StartConfig = field(default_factory=StartConfig)
 
     @property
@@ -85,6 +88,8 @@ def validate_env(cfg: EnvConfig) -> EnvConfig:
             f"env.physics_timestep={cfg.physics_timestep} (e.g. 0.025, 0.05, 0.1)")
     if len(cfg.pitch_size) != 2 or min(cfg.pitch_size) <= 0:
         raise ConfigError(f"env.pitch_size={list(cfg.pitch_size)}: expected [half_length, half_width] > 0")
+    from opponents import resolve
+    resolve(cfg.opponents, cfg.opponent_speed, cfg.defenders, cfg.max_defenders)
     for who in ("attackers", "second_attacker", "defenders", "ball"):
         region = getattr(cfg.start, who)
         if region is None:
@@ -96,7 +101,7 @@ def validate_env(cfg: EnvConfig) -> EnvConfig:
 
 # What the tasks of one stage may set differently: one compiled model serves them all (it has
 # the most defenders any of them has; envs/scene.py takes an absent one off the pitch).
-TASK_KEYS = ("name", "defenders", "start")
+TASK_KEYS = ("name", "defenders", "start", "opponents", "opponent_speed")
 
 
 def model_config(tasks: List[EnvConfig]) -> EnvConfig:

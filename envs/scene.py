@@ -17,6 +17,12 @@ _AWAY_RGBA = (0.9, 0.2, 0.1, 1.0)
 THROW_IN_Z = 0.5  # dm_control soccer's throw-in height
 
 
+def goal_mouth(arena) -> np.ndarray:
+    """The centre of the defenders' goal mouth on the goal line (x, y): what scripted defenders
+    guard. (The events' goal_mid is the goal detector's centre, behind the line.)"""
+    return np.array([arena.field.upper[0], arena.away_goal.mid[1]], float)
+
+
 def off_pitch(cfg: EnvConfig, k: int):
     """Where absent defender k stands (x, y, heading): beyond the side wall. It collides with
     nothing there (its geoms' contype and conaffinity are 0), so it cannot touch the play."""

@@ -6,6 +6,7 @@ Tags (x axis in brackets):
   curriculum/stage_name (text, at each stage's first episode)  [episode]
   perf/env_steps_per_s (every `steps_per_s_every` episodes)  [episode]
   eval/success_rate, eval/mean_return  [episode];  eval/success_rate_final_stage  [final-stage episode]
+  eval/success/<member> per eval.opponents member (eval/success_rate is then their mean)  [episode]
   agent/<stat> for every column of updates.csv  [update number]
   curriculum/weight_<task> (and fast_/slow_ of learning_progress, success_ of learnability)
       per curriculum.csv row  [episode]
@@ -62,6 +63,9 @@ class ScalarView(Logger):
         step = int(row["episode"])
         self.scalar("eval/success_rate", float(row["success_rate"]), step)
         self.scalar("eval/mean_return", float(row["mean_return"]), step)
+        for key, value in row.items():
+            if key.startswith("success_") and key != "success_rate":
+                self.scalar(f"eval/success/{key[len('success_'):]}", float(value), step)
         if int(row["stage"]) == self.last_stage:
             self.scalar("eval/success_rate_final_stage", float(row["success_rate"]), int(row["final_stage_episode"]))
 

@@ -178,8 +178,14 @@ def final_task(run: Run) -> dict:
             env.update((tasks[-1] or {}).get("env") or {})
     env.pop("name", None)
     env.pop("history_obs", None)  # what the learner sees, not what the task is
+    env.setdefault("opponents", "still")  # runs from before opponents/ played still defenders
+    env.setdefault("opponent_speed", 1.0)
     ev = run.config.get("eval", {})
-    return {"env": env, "eval.episodes": ev.get("episodes"), "eval.greedy": ev.get("greedy")}
+    task = {"env": env, "eval.episodes": ev.get("episodes"), "eval.greedy": ev.get("greedy")}
+    if ev.get("opponents"):  # a panel: evaluation plays its members, not the final task's defenders
+        env.pop("opponents"), env.pop("opponent_speed")
+        task["eval.opponents"] = ev["opponents"]
+    return task
 
 
 def check_same_task(runs: List[Run]) -> None:

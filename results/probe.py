@@ -2,10 +2,12 @@
 earlier stages (forgetting), or how a policy transfers to a harder task.
 
     python -m results.probe runs/studies/curricula_env3 --defenders 0 --episodes 64
+    python -m results.probe runs/studies/curricula_env3 --opponents '[keeper, chase]' --opponent-speed 1
 
 Every finished run below the given directories (each needs its checkpoints/last.pt: `results.publish`
 drops the checkpoints of finished runs, so probe the study's own run directories) plays
---episodes fresh episodes, one per environment, on its final task with --defenders K, with its
+--episodes fresh episodes, one per environment, on its final task with --defenders K (and the
+defenders' policies of --opponents, a name or a YAML list as env.opponents takes), with its
 evaluation's action rule (`eval.greedy`). Episode seeds depend on the run's seed and --seed only,
 so every condition plays the same starts. It prints one row per condition (mean success over
 seeds, 95% bootstrap CI), with --baseline COND each other condition's difference from it (95%
@@ -28,23 +30,38 @@ from results.load import find_runs, label_conditions, write_csv  # noqa: E402
 from results.stats import bootstrap_ci  # noqa: E402
 from results.table import add_differences, match_condition, seed_pairs  # noqa: E402
 
-COLUMNS = ["condition", "seed", "run", "episodes_trained", "defenders", "episodes", "success_rate", "mean_length"]
+COLUMNS = ["condition", "seed", "run", "episodes_trained", "defenders", "opponents", "episodes", "success_rate",
+           "mean_length"]
 
 
-def probe_run(path: Path, defenders, episodes: int, seed: int) -> dict:
+def probe_run(path: Path, defenders, episodes: int, seed: int, opponents=None, speed=None) -> dict:
     from curriculum.evaluation import play_episodes, saved_policy
+    from opponents import label, resolve
 
-    cfg, env, agent = saved_policy(path, defenders=defenders)
+    cfg, env, agent = saved_policy(path, defenders=defenders, opponents=opponents, opponent_speed=speed)
     success, _, length = play_episodes(agent, env, cfg.sim, episodes, 20_000_003 + seed * 1000 + cfg.seed,
                                        cfg.eval.greedy, np.random.default_rng([cfg.seed, seed, 23]))
-    return {"seed": cfg.seed, "defenders": env.defenders, "episodes": episodes,
+    slots = resolve(env.opponents, env.opponent_speed, env.defenders, env.max_defenders)
+    return {"seed": cfg.seed, "defenders": env.defenders, "opponents": label(slots), "episodes": episodes,
             "success_rate": float(success.mean()), "mean_length": float(length.mean())}
+
+
+def _yaml_value(text: str):
+    import yaml
+    from config_error import ConfigError
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        raise ConfigError(f"--opponents {text!r}: not a name or a YAML list such as '[keeper, chase]'") from None
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m results.probe", description=__doc__.splitlines()[0])
     p.add_argument("dirs", nargs="+", help="run or study directories (searched recursively)")
     p.add_argument("--defenders", type=int, help="defenders in the probed task (default: the final task's)")
+    p.add_argument("--opponents", help="the defenders' policies, as env.opponents: chase, or '[keeper, chase]' "
+                   "(default: the final task's)")
+    p.add_argument("--opponent-speed", type=float, help="as env.opponent_speed, in [0, 1] (default: the final task's)")
     p.add_argument("--episodes", type=int, default=64, help="episodes per run (64)")
     p.add_argument("--seed", type=int, default=0, help="changes every run's episode starts (0)")
     p.add_argument("--baseline", help="a condition (as compare.py's --baseline): the others' differences from it")
@@ -56,6 +73,7 @@ def main(argv=None) -> int:
     try:
         if args.episodes < 1:
             raise ConfigError(f"--episodes {args.episodes}: must be >= 1")
+        opponents = None if args.opponents is None else _yaml_value(args.opponents)
         if args.paired and not args.baseline:
             raise CompareError("--paired pairs conditions with a baseline: give --baseline too")
         runs = find_runs(args.dirs)
@@ -74,7 +92,7 @@ def main(argv=None) -> int:
                 seed_pairs(groups[c], groups[base])
         rows = []
         for r in done:
-            row = probe_run(r.path, args.defenders, args.episodes, args.seed)
+            row = probe_run(r.path, args.defenders, args.episodes, args.seed, opponents, args.opponent_speed)
             rows.append({"condition": r.condition, "run": str(r.path),
                          "episodes_trained": int(r.summary.get("episodes", 0)), **row})
             print(f"{r.path.name}: {row['success_rate']:.3f}", file=sys.stderr)
@@ -84,7 +102,8 @@ def main(argv=None) -> int:
     if args.out:
         write_csv(args.out, COLUMNS, rows)
     left_out = len(runs) - len(done)
-    print(f"{'/'.join(str(d) for d in sorted({r['defenders'] for r in rows}))} defender(s), "
+    print(f"{'/'.join(str(d) for d in sorted({r['defenders'] for r in rows}))} defender(s) "
+          f"({', '.join(sorted({r['opponents'] for r in rows}))}), "
           f"{args.episodes} episodes a run"
           + (f"; {left_out} unfinished run(s) left out" if left_out else "") + "\n")
     print("| condition | seeds | success (mean) | 95% CI | per seed |\n|---|---|---|---|---|")

@@ -24,6 +24,9 @@ def run_numbers(run: Run, level: float, at: int = None, final_evals: int = 1) ->
     rates = [e["success_rate"] for e in run.evals]
     last = run.metrics()[-1] if run.summary is None and run.metrics() else {}
     s = run.summary or {}
+    # per member of eval.opponents (eval.csv's success_<member>); success_rate is their mean
+    panel = {k[len("success_"):]: float(np.mean([e[k] for e in run.evals[-final_evals:]]))
+             for k in (run.evals[-1] if run.evals else {}) if k.startswith("success_") and k != "success_rate"}
     if rates:
         final, source = float(np.mean(rates[-final_evals:])), "eval"
     else:
@@ -34,7 +37,7 @@ def run_numbers(run: Run, level: float, at: int = None, final_evals: int = 1) ->
                                if at else float("nan")),
             "episodes": float(s.get("episodes", last.get("episode", 0))),
             "env_steps": float(s.get("env_steps", last.get("env_steps", 0))),
-            "wall": float(s.get("wall_seconds", last.get("wall_seconds", 0)))}
+            "wall": float(s.get("wall_seconds", last.get("wall_seconds", 0))), "panel": panel}
 
 
 def build(runs: List[Run], level: float, n_boot: int, at: int = None, final_evals: int = 1) -> List[dict]:
@@ -66,6 +69,8 @@ def build(runs: List[Run], level: float, n_boot: int, at: int = None, final_eval
             "_final": final, "_auc": np.array([n["auc"] for n in nums]),
             "_seeds": [str(r.config.get("seed", MISSING)) for r in members],
         })
+        for member in dict.fromkeys(m for n in nums for m in n["panel"]):
+            rows[-1][f"final_success_{member}"] = float(np.mean([n["panel"].get(member, np.nan) for n in nums]))
         if at:
             at_final = np.array([n["at_final_stage"] for n in nums])
             rows[-1].update({f"success_at_final_stage_{at}_mean": float(np.mean(at_final)),
@@ -205,15 +210,38 @@ def markdown(rows: List[dict], level: float, at: int = None) -> str:
     return "\n".join(lines) + "\n"
 
 
+def panel_members(rows: List[dict]) -> List[str]:
+    keys = dict.fromkeys(k for r in rows for k in r if k.startswith("final_success_")
+                         and k.removeprefix("final_success_") not in PLAIN)
+    return [k.removeprefix("final_success_") for k in keys]
+
+
+PLAIN = ("mean", "ci_low", "ci_high", "iqm", "source")  # final_success_* columns that are not members
+
+
+def panel_markdown(rows: List[dict]) -> str:
+    """Final success per eval.opponents member (the main table's final success is their mean)."""
+    members = panel_members(rows)
+    lines = [f"Final success per panel member (eval.opponents; the {final_head(rows)} above is their mean):", "",
+             "| condition | status | " + " | ".join(members) + " |", "|" + "---|" * (len(members) + 2)]
+    for r in rows:
+        lines.append(f"| {r['condition']} | {r['status']} | "
+                     + " | ".join(_cell("final_success", r.get(f"final_success_{m}", float("nan"))) for m in members) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def write(rows: List[dict], level: float, out: Path, base: dict = None, at: int = None) -> str:
     """Write results.md and results.csv to out; return the Markdown table(s)."""
     out.mkdir(parents=True, exist_ok=True)
     text = markdown(rows, level, at)
+    if panel_members(rows):
+        text += "\n" + panel_markdown(rows)
     if base is not None:
         text += "\n" + differences_markdown(rows, base, at)
     (out / "results.md").write_text(text)
     # the difference columns come once, after the rest, whichever row is first
-    columns = [k for k in rows[0] if not k.startswith(("_", "diff_")) and k not in ("baseline", "paired")]
+    columns = list(dict.fromkeys(k for r in rows for k in r
+                                 if not k.startswith(("_", "diff_")) and k not in ("baseline", "paired")))
     if base is not None:  # the difference columns, empty for the baseline and unfinished rows
         columns += [f"diff_{m}{s}" for m, _ in diff_metrics([base]) for s in ("", "_ci_low", "_ci_high", "_p")]
         for r in rows:

@@ -278,7 +278,7 @@ def test_a_mixed_batch_matches_mixed_composer_environments():
      "curriculum.stages.no_defenders.rehearse=0.1: the first stage has no earlier tasks to rehearse"),
     (["curriculum=mixture", "+curriculum.stages.mixture.tasks.two_defenders.env.time_limit=5"],
      "curriculum.stages.mixture: tasks of one stage (rehearsed ones included) may differ only in defenders, "
-     "start; env.time_limit differs"),
+     "start, opponents, opponent_speed; env.time_limit differs"),
     (["curriculum=mixture", "+curriculum.stages.mixture.tasks.one_defender.speed=1"],
      "curriculum.stages.mixture.tasks.one_defender.speed: unknown task key; allowed: env, reward, weight"),
     (["curriculum=mixture", "curriculum.stages.mixture.sampler=fixed"],

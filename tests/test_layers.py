@@ -4,7 +4,7 @@ import ast
 from tests.cli import ROOT
 
 # lowest first; a module may import from its own layer's other packages only where listed beside
-LAYERS = [["config_error"], ["envs", "agents", "loggers"], ["rewards"], ["curriculum", "adapters"],
+LAYERS = [["config_error"], ["opponents"], ["envs", "agents", "loggers"], ["rewards"], ["curriculum", "adapters"],
           ["sweeps", "results"], ["hydra_plugins"], ["run", "compare", "replay"]]
 LEVEL = {name: i for i, layer in enumerate(LAYERS) for name in layer}
 

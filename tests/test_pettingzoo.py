@@ -52,3 +52,16 @@ def test_bad_arguments_are_clear_errors():
         parallel_env(defenders=3)
     with pytest.raises(ConfigError, match="env.goalies: the scenario has no option .goalies."):
         parallel_env(goalies=1)
+
+
+def test_scripted_defenders_play_inside_the_pettingzoo_env_and_its_api_and_seed_tests_pass():
+    parallel_api_test(parallel_env(env="env4", time_limit=1.0), num_cycles=60)
+    noisy = [{"name": "keeper"}, {"name": "chase", "noise": 0.3}]
+    parallel_seed_test(lambda: parallel_env(env="env4", opponents=noisy, time_limit=1.0), num_cycles=30)
+    env = parallel_env(env="env4", time_limit=1.0)
+    env.reset(seed=3)
+    start = env.scenario.scene().defenders.copy()
+    while env.agents:
+        env.step({a: np.zeros(3) for a in env.agents})
+    moved = np.linalg.norm(env.scenario.scene().defenders - start, axis=-1)
+    assert (moved > 0.3).all(), moved  # both defenders moved while the attackers stood still

@@ -33,7 +33,7 @@ def test_each_finished_run_plays_the_chosen_task_the_same_way_twice(study, tmp_p
         assert 0.0 <= float(r["success_rate"]) <= 1.0 and float(r["success_rate"]) * 4 == int(float(r["success_rate"]) * 4)
         assert 1 <= float(r["mean_length"]) <= 10  # 1 s at 0.1 s a decision
     mean = sum(float(r["success_rate"]) for r in rows) / 2
-    assert "0 defender(s), 4 episodes a run\n" in res.stdout and f"| all runs | 2 | {mean:.3f} |" in res.stdout
+    assert "0 defender(s) (still), 4 episodes a run\n" in res.stdout and f"| all runs | 2 | {mean:.3f} |" in res.stdout
     again = probe(study, "--defenders", 0, "--episodes", 4, "--out", tmp_path / "b.csv")
     assert (tmp_path / "a.csv").read_text() == (tmp_path / "b.csv").read_text()
 
@@ -78,6 +78,14 @@ def test_paired_differences_pair_the_probed_seeds(study, tmp_path):
     assert f"| {moved} | 2 | {sum(d) / 2:+.3f} | [{min(d):+.3f}, {max(d):+.3f}] |" in res.stdout
 
 
+def test_opponents_play_the_probed_task_and_name_themselves(study, tmp_path):
+    res = probe(study, "--opponents", "[keeper, chase]", "--opponent-speed", 0.5, "--episodes", 2, "--out", tmp_path / "o.csv")
+    assert res.returncode == 0, res.stderr[-2000:]
+    rows = list(csv.DictReader(open(tmp_path / "o.csv")))
+    assert [r["opponents"] for r in rows] == ["keeper+chase@0.5"] * 2 and {r["defenders"] for r in rows} == {"2"}
+    assert "2 defender(s) (keeper+chase@0.5), 2 episodes a run" in res.stdout
+
+
 def test_unfinished_runs_are_left_out_and_counted(study, tmp_path):
     copy = tmp_path / "study"
     shutil.copytree(study, copy)
@@ -85,7 +93,7 @@ def test_unfinished_runs_are_left_out_and_counted(study, tmp_path):
     summary.unlink()
     res = probe(copy, "--defenders", 1, "--episodes", 2)
     assert res.returncode == 0, res.stderr[-2000:]
-    assert "1 defender(s), 2 episodes a run; 1 unfinished run(s) left out" in res.stdout
+    assert "1 defender(s) (still), 2 episodes a run; 1 unfinished run(s) left out" in res.stdout
     assert "| all runs | 1 |" in res.stdout
 
 
@@ -94,6 +102,8 @@ def test_unfinished_runs_are_left_out_and_counted(study, tmp_path):
     (["{study}", "--defenders", "5"], "--defenders 5: allowed 0..2"),
     (["{study}", "--episodes", "0"], "--episodes 0: must be >= 1"),
     (["{bare}"], "no checkpoints/last.pt"),
+    (["{study}", "--opponents", "goalie"], "--opponents/--opponent-speed: env.opponents='goalie': unknown opponent"),
+    (["{study}", "--opponents", "chase", "--opponent-speed", "2"], "env.opponent_speed=2.0: must be a number in [0, 1]"),
 ])
 def test_bad_input_is_one_clear_error(study, tmp_path, args, needle):
     bare = tmp_path / "bare"

@@ -235,6 +235,12 @@ def test_episodes_scale_shrinks_every_stage_and_keeps_the_shape(tmp_path):
     (["env.control_timestep=0.0123"], "env.control_timestep=0.0123: must be a whole multiple of env.physics_timestep"),
     (["+reward.terms.ball_progress.weight=1", "+reward.terms.ball_progress.gate=after_goal"],
      "reward.terms.ball_progress.gate='after_goal': allowed none, all_touched"),
+    (["env.opponents=goalie"], "env.opponents='goalie': unknown opponent; registered: still, chase, keeper, mark"),
+    (["env=env4", "env.opponent_speed=1.5"], "env.opponent_speed=1.5: must be a number in [0, 1]"),
+    (["env=env4", "env.opponents=[keeper,chase,mark]"], "env.opponents has 3 entries and there are 2 defender slots"),
+    (["env=env4", "env.opponents=[keeper,{name:chase,speed:-1}]"], "env.opponents[1].speed=-1: must be a number in [0, 1]"),
+    (["eval.opponents=[still,{opponents:chase,speed:0.5}]"],
+     "eval.opponents[1].speed: unknown panel key; allowed: name, opponents, opponent_speed"),
     (["+reward.terms.ball_progress.weight=1", "+reward.terms.ball_progress.speed=2"],
      "reward.terms.ball_progress.speed: not an option of term 'ball_progress'; its options: weight, gate"),
 ])
