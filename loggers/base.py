@@ -27,11 +27,13 @@ from config_error import ConfigError
 
 @dataclass
 class LoggerConfig:
-    name: str = "csv"  # csv | tensorboard | mlflow: the view (the logger=... preset)
+    name: str = "csv"  # csv | tensorboard | mlflow | wandb: the view (the logger=... preset)
     views: List[str] = field(default_factory=list)  # more views beside it: logger.views=[tensorboard,mlflow]
     steps_per_s_every: int = 100  # episodes between env-steps/s points
     tracking_uri: Optional[str] = None  # mlflow: a server or database; null: sqlite in the run directory
-    experiment: str = "stepwise"  # mlflow: the experiment the run is logged under
+    experiment: str = "stepwise"  # mlflow: the experiment the run is logged under; wandb: the project
+    mode: str = "offline"  # wandb: offline (files in the run directory, `wandb sync` later) | online
+    entity: Optional[str] = None  # wandb: the team or user (null: the logged-in user's default)
 
 
 class Logger:
@@ -100,6 +102,7 @@ class Views(Logger):
 
 
 LOGGERS: Dict[str, type] = {"csv": Logger}
+MODES = ("offline", "online")  # logger.mode (wandb)
 
 
 def register(name: str):
@@ -121,6 +124,8 @@ def validate_logger(cfg: LoggerConfig) -> LoggerConfig:
     for name in cfg.views:
         if name not in LOGGERS:
             raise ConfigError(f"logger.views: {name!r}: allowed {', '.join(sorted(LOGGERS))}")
+    if cfg.mode not in MODES:
+        raise ConfigError(f"logger.mode={cfg.mode!r}: allowed {', '.join(MODES)}")
     if cfg.steps_per_s_every < 1:
         raise ConfigError(f"logger.steps_per_s_every={cfg.steps_per_s_every}: must be >= 1")
     return cfg

@@ -43,3 +43,29 @@ def kill_when(proc, checkpoint: Path, ready, timeout=300, poll=0.05) -> None:
         time.sleep(poll)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
+
+
+def kill_and_roll_back(proc, checkpoint: Path, keep_below: int, kill_at: int, timeout=300) -> bool:
+    """SIGKILL proc once a checkpoint at >= kill_at episodes is written, then put back the first
+    mid-stage one below keep_below: the resume replays rows a view of the run already holds.
+    False when no such early checkpoint was seen."""
+    import time
+
+    from curriculum.checkpoint import read as read_checkpoint
+    early, deadline = None, time.time() + timeout
+    while time.time() < deadline:
+        try:
+            state, data = read_checkpoint(checkpoint, "test"), checkpoint.read_bytes()
+        except Exception:  # not written yet, or caught mid-write: read again at the next poll
+            time.sleep(0.02)
+            continue
+        if early is None and state["mid_stage"] and state["progress"]["episodes"] < keep_below:
+            early = data
+        if state["progress"]["episodes"] >= kill_at:
+            break
+        time.sleep(0.02)
+    proc.kill()
+    proc.wait()
+    if early is not None:
+        checkpoint.write_bytes(early)
+    return early is not None

@@ -4,10 +4,8 @@ import json
 import os
 import subprocess
 import sys
-import time
 
-from curriculum.checkpoint import read as read_checkpoint
-from tests.cli import ROOT, TINY_SINGLE, run
+from tests.cli import ROOT, TINY_SINGLE, kill_and_roll_back, run
 
 RUN = [*[a for a in TINY_SINGLE if not a.startswith("curriculum.stages")], "curriculum.stages.train.episodes=40",
        "checkpoint_every=8", "logger=mlflow", "logger.views=[tensorboard]"]
@@ -30,22 +28,9 @@ def test_kill_9_resumed_from_an_earlier_checkpoint_logs_every_step_once_with_the
     proc = subprocess.Popen([sys.executable, "run.py", *RUN, f"hydra.run.dir={out}"], cwd=ROOT,
                             env={**os.environ, "MUJOCO_GL": "disable"}, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
-    ck, early, deadline = out / "checkpoints" / "last.pt", None, time.time() + 300
-    while time.time() < deadline:  # keep the checkpoint at 8 episodes, kill once one at >= 24 is written
-        try:
-            state, data = read_checkpoint(ck, "test"), ck.read_bytes()
-        except Exception:
-            time.sleep(0.02)
-            continue
-        if early is None and state["mid_stage"] and state["progress"]["episodes"] < 16:
-            early = data
-        if state["progress"]["episodes"] >= 24:
-            break
-        time.sleep(0.02)
-    proc.kill()
-    proc.wait()
-    assert early is not None and not (out / "summary.json").exists(), "the run was not caught mid-way"
-    ck.write_bytes(early)  # back to 8 episodes: MLflow already holds the rows up to 24, which replay
+    caught = kill_and_roll_back(proc, out / "checkpoints" / "last.pt", keep_below=16, kill_at=24)
+    # back to 8 episodes: MLflow already holds the rows up to 24, which replay
+    assert caught and not (out / "summary.json").exists(), "the run was not caught mid-way"
     res = run([f"resume={out}"])
     assert res.returncode == 0, res.stderr[-2000:]
     mlrun, tags = history(out)
