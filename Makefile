@@ -17,8 +17,10 @@ install: $(BIN)/.installed
 run: install
 	$(BIN)/python run.py curriculum=three_stage reward=shaped $(ARGS)
 
+# two workers (pytest-xdist), each taking the next test as it frees: about half the wall time here
+WORKERS ?= 2
 test: install
-	$(BIN)/python -m pytest $(ARGS)
+	$(BIN)/python -m pytest -n $(WORKERS) --dist worksteal $(ARGS)
 
 bench: install
 	$(BIN)/python benchmarks/throughput.py $(ARGS)

@@ -52,17 +52,21 @@ stop_publisher() {
 
 stop_all() {  # SIGTERM or Ctrl-C: no lane starts another job, every running job checkpoints at its
     # last row and ends (README, "Stopping"), and then what they left is published, as at the end
+    # Only this script's own jobs: the lanes' children (another program's run.py in the same
+    # process group, a test runner's other worker, is left alone)
     trap '' TERM INT
-    kill -TERM "${lanes[@]}" 2> /dev/null
-    pkill -TERM -g "$pgid" -f 'run\.py' 2> /dev/null
-    while pgrep -g "$pgid" -f 'run\.py' > /dev/null; do sleep 1; done
+    local jobs=() lane job
+    for lane in "${lanes[@]}"; do jobs+=($(pgrep -P "$lane" -f 'run\.py')); done
+    kill -TERM "${lanes[@]}" "${jobs[@]}" 2> /dev/null
+    for job in "${jobs[@]}"; do
+        while kill -0 "$job" 2> /dev/null; do sleep 1; done
+    done
     stop_publisher
     publish_all "$@"
     echo "continue_studies.sh: stopped; the same command continues every study"
     exit 143
 }
 
-pgid=$(ps -o pgid= $$ | tr -d ' ')
 (while sleep "$EVERY"; do publish_all "$@"; done) &
 publisher=$!
 disown $publisher  # it is killed at the end; no "Killed" line from bash's job table

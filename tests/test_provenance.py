@@ -85,12 +85,14 @@ def test_rerun_says_what_differs_before_it_starts_and_that_the_rows_match(tiny, 
     shutil.copytree(tiny, src)
     record = json.loads((src / "provenance.json").read_text())
     record["sittings"][-1]["code"]["commit"] = "0" * 40
-    record["sittings"][-1]["cpu"]["flags"] += ["avx512f", "amx_tile"]
+    here = set(record["sittings"][-1]["cpu"]["flags"])  # made on this machine: add two it lacks
+    lacking = sorted({"avx512f", "amx_tile", "amx_bf16", "avx512_fp16", "avx10_2"} - here)[:2]
+    record["sittings"][-1]["cpu"]["flags"] += lacking
     (src / "provenance.json").write_text(json.dumps(record))
     res = run([f"rerun={src}", f"hydra.run.dir={tmp_path / 'again'}"])
     assert res.returncode == 0, res.stderr[-2000:]
     lines = [line for line in res.stderr.splitlines() if line.startswith("rerun:")]
-    assert "commit 000000000000 ->" in lines[0] and "this machine lacks amx_tile, avx512f" in lines[0]
+    assert "commit 000000000000 ->" in lines[0] and f"this machine lacks {', '.join(lacking)}" in lines[0]
     assert lines[1:] == ["rerun: its 8 rows match the source's row for row (21 columns each)"]
 
 

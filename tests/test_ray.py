@@ -90,8 +90,8 @@ def test_a_study_on_ray_gives_joblibs_rows_and_continues_after_the_cluster_stops
         time.sleep(0.05)
     assert caught, "seed 1 wrote no checkpoint at 8 episodes within 10 minutes"
     stop()
-    try:  # the driver gives up on a cluster that went away after Ray's reconnect timeout, or is killed
-        proc.wait(timeout=90)
+    try:  # the driver would give up on the cluster after Ray's reconnect timeout (about a minute): killed
+        proc.wait(timeout=5)
     except subprocess.TimeoutExpired:
         proc.kill()
         proc.wait()

@@ -1,14 +1,17 @@
 """Every command line in the code blocks of the guide (README.md), the reference pages (docs/reference/)
 and the results report (docs/results/README.md) runs as written, at a tiny budget.
 
-The commands run in a scratch copy of the project (symlinks to the code, a copy of conf/
-whose stage lengths and trial counts are shrunk), in README order, so that `compare.py
-runs/...` reads what the commands before it wrote. Appended overrides shrink episodes
-(env.time_limit) and evaluations and keep single runs in directories of their own.
+Each distinct command line is a test of its own (a line two pages repeat runs once), so
+pytest-xdist spreads them over the cores. They run in a scratch copy of the project (symlinks to
+the code, a copy of conf/ whose stage lengths and trial counts are shrunk), one per test process;
+no command reads what another wrote (compare.py commands read the committed docs/results/).
+Appended overrides shrink episodes (env.time_limit) and evaluations and keep single runs in
+directories of their own.
 Synopsis lines (with <placeholders> or [options]) are not runnable and are skipped, as is
 the SLURM line (no cluster here; the same line with submitit_local runs), the Ray line (it joins a
-running cluster: tests/test_ray.py starts one) and the lines marked
-"the study loop", which tests/test_studies.py runs unshrunk.
+running cluster: tests/test_ray.py starts one), the lines marked "the study loop", which
+tests/test_studies.py runs unshrunk, and the report's compare.py lines that write a committed
+table, which tests/test_committed_tables.py runs and checks number for number.
 """
 import os
 import re
@@ -16,7 +19,10 @@ import shutil
 import subprocess
 import sys
 
+import pytest
+
 from tests.cli import DOC_PAGES, ROOT, doc_lines
+from tests.test_committed_tables import COMPARISONS
 
 # evaluation off: a command whose own budget is large (a searched stage length) stays fast
 TINY = ["env.time_limit=0.25", "sim.num_envs=4", "eval.every=0", "progress=false"]
@@ -52,33 +58,55 @@ def scratch_project(tmp):
         y.write_text(text)
 
 
-def test_every_readme_command_line_runs(tmp_path):
-    commands = readme_commands()
-    runnable = [c for c in commands if not re.search(r"<\w|\[", c) and "submitit_slurm" not in c
-                and "hydra/launcher=ray" not in c]  # tests/test_ray.py starts a cluster for that one
-    assert len(runnable) >= 20, runnable
-    scratch_project(tmp_path)
+def runnable_commands():
+    """The command lines that run here, in doc order, each once: a line two pages repeat is one check,
+    and the report's compare.py lines that write a committed table run in tests/test_committed_tables.py
+    (which also checks their numbers)."""
+    committed = {cmd for cmd, _ in COMPARISONS}
+    return list(dict.fromkeys(c for c in readme_commands() if not re.search(r"<\w|\[", c)
+                              and "submitit_slurm" not in c and c not in committed
+                              and "hydra/launcher=ray" not in c))  # tests/test_ray.py starts a cluster for that one
+
+
+COMMANDS = runnable_commands()
+
+
+@pytest.fixture(scope="module")
+def scratch(tmp_path_factory):
+    """One scratch project per test process (pytest-xdist gives each worker its own)."""
+    tmp = tmp_path_factory.mktemp("readme")
+    scratch_project(tmp)
+    return tmp
+
+
+def test_the_docs_hold_their_runnable_commands():
+    assert len(COMMANDS) >= 20, COMMANDS
+    assert len(COMMANDS) == len(set(COMMANDS))
+
+
+@pytest.mark.parametrize("k", range(len(COMMANDS)), ids=lambda k: f"{k:02d}:" + " ".join(COMMANDS[k].split()[1:4]))
+def test_a_doc_command_line_runs(k, scratch):
+    cmd = COMMANDS[k]
     env = {**os.environ, "MUJOCO_GL": "disable"}
-    for k, cmd in enumerate(runnable):
-        args = subprocess.run(["bash", "-c", f"printf '%s\\n' {cmd}"], capture_output=True, text=True).stdout.split("\n")
-        args = [a for a in args if a]  # the shell's own word splitting and quotes, as a user's shell does
-        assert args[0] == "python"
-        if args[1] in ("run.py",):
-            args += TINY
-            # a stage length the command sets (or searches) is shrunk by a later override of it
-            args += sorted({f"{key}=2" for key in re.findall(r"(curriculum\.stages\.\w+\.episodes)=", cmd)})
-            if "-m" in args:
-                if "optuna" in cmd or "search=" in cmd:
-                    args.append("hydra.sweeper.n_trials=2")
-                if not any(a.startswith("hydra.sweep.dir=") for a in args) and "+experiment=" not in cmd:
-                    args.append(f"hydra.sweep.dir=runs/readme/{k}")
-            else:
-                args.append(f"hydra.run.dir=runs/readme/{k}")
-        elif args[1] == "compare.py":  # its table and plots to the scratch dir, not into docs/
-            args += ["--out", f"runs/readme/{k}"]
-        res = subprocess.run([sys.executable, *args[1:]], cwd=tmp_path, env=env, capture_output=True, text=True,
-                             timeout=900)
-        assert res.returncode == 0, f"README command failed: {cmd}\n{res.stderr[-2500:]}"
+    args = subprocess.run(["bash", "-c", f"printf '%s\\n' {cmd}"], capture_output=True, text=True).stdout.split("\n")
+    args = [a for a in args if a]  # the shell's own word splitting and quotes, as a user's shell does
+    assert args[0] == "python"
+    if args[1] in ("run.py",):
+        args += TINY
+        # a stage length the command sets (or searches) is shrunk by a later override of it
+        args += sorted({f"{key}=2" for key in re.findall(r"(curriculum\.stages\.\w+\.episodes)=", cmd)})
+        if "-m" in args:
+            if "optuna" in cmd or "search=" in cmd:
+                args.append("hydra.sweeper.n_trials=2")
+            if not any(a.startswith("hydra.sweep.dir=") for a in args) and "+experiment=" not in cmd:
+                args.append(f"hydra.sweep.dir=runs/readme/{k}")
+        else:
+            args.append(f"hydra.run.dir=runs/readme/{k}")
+    elif args[1] == "compare.py":  # its table and plots to the scratch dir, not into docs/
+        args += ["--out", f"runs/readme/{k}"]
+    res = subprocess.run([sys.executable, *args[1:]], cwd=scratch, env=env, capture_output=True, text=True,
+                         timeout=900)
+    assert res.returncode == 0, f"doc command failed: {cmd}\n{res.stderr[-2500:]}"
 
 
 def test_every_reference_page_is_read_and_every_link_between_pages_resolves():

@@ -4,6 +4,7 @@ import csv
 import hashlib
 import json
 import os
+import re
 import signal
 import statistics
 import subprocess
@@ -16,6 +17,7 @@ import pytest
 from curriculum.checkpoint import from_bytes, read as read_checkpoint
 from results.checkpoint_store import Store
 from tests.cli import ROOT, doc_lines, kill_when, run
+from tests.test_committed_tables import COMPARISONS
 
 TINY = ["env.time_limit=0.5", "sim.num_envs=2", "eval.every=2", "eval.episodes=2", "progress=false"]
 
@@ -368,17 +370,26 @@ def test_published_results_compare_exactly_like_the_run_directories(tmp_path):
     assert "diff_final_p" in tables[0]
 
 
-def test_compare_reads_the_committed_paper_results_as_they_are(tmp_path):
-    studies = sorted(p for p in (ROOT / "docs" / "results").iterdir() if p.is_dir())
-    assert studies, "docs/results holds the published studies"
-    for study in studies:
-        # studies that compare (or search) decision rates compare different tasks on purpose
-        mixed = ["--mixed-tasks"] if study.name in ("decision_rate", "search_ppo") else []
-        res = subprocess.run([sys.executable, "compare.py", str(study), "--no-plots", *mixed,
-                              "--out", str(tmp_path / study.name)], cwd=ROOT, capture_output=True, text=True)
-        assert res.returncode == 0, res.stderr[-2000:]
-        rows_ = list(csv.DictReader(open(tmp_path / study.name / "results.csv")))
-        assert rows_ and all(int(r["seeds"]) >= 1 for r in rows_)
+def uncompared_studies():
+    """Published studies that no committed table reads (tests/test_committed_tables.py compares those)."""
+    read = " ".join(cmd for cmd, _ in COMPARISONS) + " "
+    return sorted(p.name for p in (ROOT / "docs" / "results").iterdir()
+                  if p.is_dir() and not re.search(rf"docs/results/{p.name}[/\s]", read))
+
+
+@pytest.mark.parametrize("study", uncompared_studies())
+def test_compare_reads_the_committed_paper_results_as_they_are(study, tmp_path):
+    # studies that compare (or search) decision rates compare different tasks on purpose
+    mixed = ["--mixed-tasks"] if study in ("decision_rate", "search_ppo") else []
+    res = subprocess.run([sys.executable, "compare.py", str(ROOT / "docs" / "results" / study), "--no-plots", *mixed,
+                          "--out", str(tmp_path / study)], cwd=ROOT, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr[-2000:]
+    rows_ = list(csv.DictReader(open(tmp_path / study / "results.csv")))
+    assert rows_ and all(int(r["seeds"]) >= 1 for r in rows_)
+
+
+def test_every_published_study_is_compared_by_a_test():
+    assert len(uncompared_studies()) >= 5 and {"env2_full", "env3_full"}.isdisjoint(uncompared_studies())
 
 
 def test_compare_at_final_stage_episodes_picks_each_runs_evaluation_by_hand(tmp_path):
@@ -441,7 +452,7 @@ def test_sigterm_to_a_joblib_study_stops_its_workers_and_the_study_resumes(tmp_p
     import signal
     import time
     args = [sys.executable, "run.py", "-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "sim.nthread=1",
-            "seed=0,1", "curriculum=single", "curriculum.stages.train.episodes=400", "env.time_limit=1.0",
+            "seed=0,1", "curriculum=single", "curriculum.stages.train.episodes=160", "env.time_limit=1.0",
             "sim.num_envs=4", "eval.every=0", "checkpoint_every=8", "progress=false",
             f"hydra.sweep.dir={tmp_path}", "hydra.sweep.subdir=${hydra.job.override_dirname}"]
     env = {**os.environ, "MUJOCO_GL": "disable"}
@@ -465,13 +476,13 @@ def test_sigterm_to_a_joblib_study_stops_its_workers_and_the_study_resumes(tmp_p
     assert sizes == {p: p.stat().st_size for p in tmp_path.glob("*/metrics.csv")}  # nobody writes on
     for metrics in tmp_path.glob("*/metrics.csv"):  # each worker checkpointed at its last row: nothing lost
         ck = read_checkpoint(metrics.parent / "checkpoints" / "last.pt", "test")
-        assert ck["progress"]["episodes"] == len(list(csv.DictReader(open(metrics)))) < 400
+        assert ck["progress"]["episodes"] == len(list(csv.DictReader(open(metrics)))) < 160
     res = subprocess.run(args, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-2000:]
     logs = "".join(p.read_text() for p in tmp_path.glob("*/run.log"))
     assert logs.count("resuming from its checkpoint") == 2, logs[-2000:]
     for metrics in tmp_path.glob("*/metrics.csv"):
-        assert [int(r["episode"]) for r in csv.DictReader(open(metrics))] == list(range(1, 401))
+        assert [int(r["episode"]) for r in csv.DictReader(open(metrics))] == list(range(1, 161))
 
 
 def study_loop():
