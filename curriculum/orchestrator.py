@@ -226,6 +226,7 @@ class Orchestrator:
             what = f"tasks {', '.join(t.name for t in tasks[:own])}" if stage.tasks else f"env {dict(stage.env)}"
             self.progress.message(f"stage {si} '{name}': {what}"
                                   + (f", rehearsing {stage.rehearse:.0%}" if stage.rehearse else ""))
+        promo.before = st["stage_start"][name] - 1  # the run's episodes before the stage (total_episodes)
         rate_t0, rate_steps = time.time(), 0
         next_checkpoint = (st["episodes"] // cfg.checkpoint_every + 1) * cfg.checkpoint_every
         promoted = None

@@ -6,6 +6,8 @@ the first option switches it on (a stage that sets `threshold` uses the threshol
   threshold     promote when the success rate over the last `window` episodes of the stage's
                 own tasks reaches it, once at least max(min_episodes, window) episodes were played
   max_episodes  promote anyway after this many (a cap: it holds whatever `combine` says)
+  total_episodes  promote when the run has played this many episodes in all, earlier stages'
+                included: a final stage with it fills a fixed budget whenever earlier ones promote
 
 `combine: any` promotes on the first rule that holds; `combine: all` needs every rule that is
 on and not a cap. A new rule is one class here (and a yaml that sets its key).
@@ -100,6 +102,21 @@ class MaxEpisodes(Rule):
             raise ConfigError(f"{where}.min_episodes={stage.min_episodes} is above max_episodes={stage.max_episodes}")
 
 
+@rule("total_episodes")
+class TotalEpisodes(Rule):
+    options = {"total_episodes": (Optional[int], None)}
+    counts = ("total_episodes",)
+    ends = True
+
+    @staticmethod
+    def holds(stage, p):
+        return p.before + p.count >= stage.total_episodes
+
+    @staticmethod
+    def check(stage, where):
+        _at_least_one(stage, where, "total_episodes")
+
+
 def active(stage) -> list:
     return [r for r in RULES.values() if r.on(stage)]
 
@@ -108,11 +125,12 @@ class Promotion:
     """A stage's promotion state: episodes counted (all of the stage's, rehearsal included:
     they are its budget) and the success window (its own tasks' episodes only)."""
 
-    def __init__(self, stage):
+    def __init__(self, stage, before: int = 0):
         self.stage = stage
         self.rules = active(stage)
         self.window = deque(maxlen=stage.window)
         self.count = 0
+        self.before = before  # the run's episodes before this stage (total_episodes counts from 0)
 
     def success_rate(self) -> float:
         return sum(self.window) / len(self.window) if self.window else 0.0

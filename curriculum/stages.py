@@ -28,7 +28,7 @@ StageConfig.__module__ = __name__  # pickled by reference (joblib's workers impo
 STAGE_KEYS = tuple(f.name for f in dataclasses.fields(StageConfig))
 # keys a stage gained after runs were published; at their default they are not part of a run's
 # identity (curriculum/restart.py), so those runs still resume and skip as before
-LATER_STAGE_KEYS = {"tasks": {}, "sampler": None, "rehearse": 0.0}
+LATER_STAGE_KEYS = {"tasks": {}, "sampler": None, "rehearse": 0.0, "total_episodes": None}
 
 
 @dataclass
@@ -58,9 +58,23 @@ def scaled_stages(cfg: CurriculumConfig):
             for name, s in cfg.stages.items()]
 
 
+def ends_by(cfg: CurriculumConfig) -> list:
+    """(name, stage, most) per stage: `most` is the run's episodes when the stage has ended at the
+    latest (its `episodes`, else `max_episodes`, after the stages before; `total_episodes` caps it)."""
+    out, most = [], 0
+    for name, s in scaled_stages(cfg):
+        own = s.episodes if s.episodes is not None else s.max_episodes
+        if s.total_episodes is not None:
+            most = s.total_episodes if own is None else min(s.total_episodes, most + own)
+        else:
+            most += own
+        out.append((name, s, most))
+    return out
+
+
 def planned_episodes(cfg: CurriculumConfig) -> int:
     """Episodes the curriculum runs at most: a stage ended by a threshold may end sooner."""
-    return sum(s.episodes if s.episodes is not None else s.max_episodes for _, s in scaled_stages(cfg))
+    return ends_by(cfg)[-1][2]
 
 
 def apply_overrides(base, overrides: Dict[str, Any], where: str):
@@ -163,3 +177,10 @@ def validate_curriculum(cfg: CurriculumConfig, base_env: EnvConfig) -> None:
             raise ConfigError(f"{where}.rehearse={s.rehearse}: the first stage has no earlier tasks to rehearse")
         same_model(tasks + (earlier if s.rehearse > 0 else []), where)
         earlier += tasks
+    before = 0
+    for name, s, most in ends_by(cfg):
+        if s.total_episodes is not None and before >= s.total_episodes:
+            raise ConfigError(f"curriculum.stages.{name}.total_episodes={s.total_episodes}: the stages before it "
+                              f"may take {before} episodes (their episodes or max_episodes, times episodes_scale); "
+                              f"it must be above that, so the budget leaves this stage episodes to play")
+        before = most

@@ -269,7 +269,11 @@ def test_a_mixed_batch_matches_mixed_composer_environments():
      "curriculum.stages.learning_progress.sampler.epsilon=1.5: must be a number in [0, 1]"),
     (["+curriculum.stages.one_defender.patience=3"],
      "curriculum.stages.one_defender.patience: unknown stage key; allowed: env, reward, tasks, sampler, "
-     "rehearse, combine, threshold, window, min_episodes, episodes, max_episodes"),
+     "rehearse, combine, threshold, window, min_episodes, episodes, max_episodes, total_episodes"),
+    (["curriculum=three_stage_budget", "curriculum.stages.one_defender.max_episodes=10000"],
+     "curriculum.stages.two_defenders.total_episodes=15000: the stages before it may take 15000 episodes"),
+    (["curriculum=three_stage_budget", "curriculum.stages.one_defender.threshold=1.5"],
+     "curriculum.stages.one_defender.threshold=1.5: must be in [0, 1]"),
     (["curriculum=three_stage_rehearsal", "curriculum.stages.one_defender.rehearse=1.0"],
      "curriculum.stages.one_defender.rehearse=1.0: must be in [0, 1)"),
     (["curriculum=three_stage_rehearsal", "curriculum.stages.one_defender.rehearse=-0.1"],

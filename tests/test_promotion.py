@@ -51,3 +51,26 @@ def test_state_round_trip_continues_the_same_window():
     b = Promotion(stage)
     b.load_state_dict(a.state_dict())
     assert [b.add(s) for s in stream[33:36]] == [None, None, "threshold"]  # episode 36, as uninterrupted
+
+
+def test_total_episodes_counts_the_runs_episodes_before_the_stage():
+    stage = StageConfig(total_episodes=30)
+    p = Promotion(stage, before=22)
+    assert [p.add(True) for _ in range(8)] == [None] * 7 + ["total_episodes"]
+
+
+def test_a_final_stage_with_total_episodes_gets_what_an_early_promotion_saved(tmp_path):
+    """The first stage promotes on its threshold at 4 of its 8; the run still plays its 20."""
+    import json
+
+    from tests.cli import run
+    out = tmp_path / "run"
+    res = run(["curriculum=three_stage_budget", "curriculum.stages.no_defenders.threshold=0.0",
+               "curriculum.stages.no_defenders.window=4", "curriculum.stages.no_defenders.max_episodes=8",
+               "curriculum.stages.one_defender.max_episodes=8", "curriculum.stages.two_defenders.total_episodes=20",
+               "env.time_limit=1.0", "sim.num_envs=4", "eval.every=0", "progress=false", f"hydra.run.dir={out}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    stages = json.loads((out / "stages.json").read_text())
+    assert [(s["name"], s["episodes"], s["promoted_by"]) for s in stages] == [
+        ("no_defenders", 4, "threshold"), ("one_defender", 8, "max_episodes"), ("two_defenders", 8, "total_episodes")]
+    assert len((out / "metrics.csv").read_text().splitlines()) == 1 + 20

@@ -26,8 +26,9 @@ from tests.test_committed_tables import COMPARISONS
 
 # evaluation off: a command whose own budget is large (a searched stage length) stays fast
 TINY = ["env.time_limit=0.25", "sim.num_envs=4", "eval.every=0", "progress=false"]
-SHRINK = [(r"\bmax_episodes: \d+", "max_episodes: 2"), (r"\bmin_episodes: \d+", "min_episodes: 0"),
-          (r"\bepisodes: \d+", "episodes: 2"), (r"\bn_trials: \d+", "n_trials: 2"),
+SHRINK = [(r"\bmax_episodes: \d+", "max_episodes: 2"), (r"\btotal_episodes: \d+", "total_episodes: 6"),
+          (r"\bmin_episodes: \d+", "min_episodes: 0"), (r"\bepisodes: \d+", "episodes: 2"),
+          (r"\bn_trials: \d+", "n_trials: 2"),
           (r"range\(\d+, \d+, \d+\)", "range(0, 3)"), (r"seed: range\(\d+\)", "seed: range(2)")]
 
 

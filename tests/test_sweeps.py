@@ -293,3 +293,14 @@ def test_a_trial_another_sweeper_failed_while_it_ran_is_not_told_again(tmp_path,
     sweeper._tell(study, trial, JobReturn(status=JobStatus.COMPLETED, _return_value=0.5))
     (t,) = study.get_trials()
     assert t.state == TrialState.FAIL and "marked FAIL by another sweeper" in caplog.text
+
+
+def test_stage_lengths_trials_each_play_the_whole_budget_whatever_their_caps_and_thresholds(tmp_path):
+    # search=stage_lengths at 0.002 of its 15000 episodes: 30 a trial, whatever the caps drawn
+    res = run(["-m", "search=stage_lengths", "hydra.sweeper.n_trials=3", "curriculum.episodes_scale=0.002",
+               "env.time_limit=0.5", "sim.num_envs=4", "eval.every=10", "eval.episodes=2", "progress=false",
+               f"hydra.sweep.dir={tmp_path}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    splits = [[s["episodes"] for s in json.loads(p.read_text())] for p in sorted(tmp_path.glob("trial_*/stages.json"))]
+    assert len(splits) == 3 and all(sum(s) == 30 and len(s) == 3 for s in splits), splits
+    assert len({tuple(s) for s in splits}) > 1, splits  # the caps differ between trials
