@@ -69,3 +69,14 @@ def kill_and_roll_back(proc, checkpoint: Path, keep_below: int, kill_at: int, ti
     if early is not None:
         checkpoint.write_bytes(early)
     return early is not None
+
+
+def killed_and_resumed(args, out: Path, keep_below: int, kill_at: int):
+    """run.py with args into out, SIGKILLed once it checkpoints at >= kill_at episodes and put back
+    to its first checkpoint below keep_below (kill_and_roll_back), then resumed: the resume's result."""
+    proc = subprocess.Popen([sys.executable, "run.py", *args, f"hydra.run.dir={out}"], cwd=ROOT,
+                            env={**os.environ, "MUJOCO_GL": "disable"}, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    caught = kill_and_roll_back(proc, out / "checkpoints" / "last.pt", keep_below=keep_below, kill_at=kill_at)
+    assert caught and not (out / "summary.json").exists(), "the run was not caught mid-way"
+    return run([f"resume={out}"])

@@ -1,11 +1,8 @@
 """logger=mlflow: MLflow's own client reads back what a run logged, once per step, after kill -9 too."""
 import csv
 import json
-import os
-import subprocess
-import sys
 
-from tests.cli import ROOT, TINY_SINGLE, kill_and_roll_back, run
+from tests.cli import TINY_SINGLE, killed_and_resumed, run
 
 RUN = [*[a for a in TINY_SINGLE if not a.startswith("curriculum.stages")], "curriculum.stages.train.episodes=40",
        "checkpoint_every=8", "logger=mlflow", "logger.views=[tensorboard]"]
@@ -25,13 +22,8 @@ def rows(path):
 
 def test_kill_9_resumed_from_an_earlier_checkpoint_logs_every_step_once_with_the_csv_values(tmp_path):
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "run.py", *RUN, f"hydra.run.dir={out}"], cwd=ROOT,
-                            env={**os.environ, "MUJOCO_GL": "disable"}, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-    caught = kill_and_roll_back(proc, out / "checkpoints" / "last.pt", keep_below=16, kill_at=24)
     # back to 8 episodes: MLflow already holds the rows up to 24, which replay
-    assert caught and not (out / "summary.json").exists(), "the run was not caught mid-way"
-    res = run([f"resume={out}"])
+    res = killed_and_resumed(RUN, out, keep_below=16, kill_at=24)
     assert res.returncode == 0, res.stderr[-2000:]
     mlrun, tags = history(out)
     metrics, evals = rows(out / "metrics.csv"), rows(out / "eval.csv")

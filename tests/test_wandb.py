@@ -3,12 +3,9 @@ every sitting; after kill -9 and a resume from an earlier checkpoint the group's
 row once, with the CSV values."""
 import csv
 import json
-import os
-import subprocess
-import sys
 
 from loggers.wandb import history, records
-from tests.cli import ROOT, TINY_SINGLE, kill_and_roll_back, run
+from tests.cli import TINY_SINGLE, killed_and_resumed, run
 
 RUN = [*[a for a in TINY_SINGLE if not a.startswith("curriculum.stages")], "curriculum.stages.train.episodes=64",
        "checkpoint_every=8", "logger=wandb"]
@@ -20,13 +17,8 @@ def rows(path):
 
 def test_each_sitting_is_a_run_of_one_group_and_together_they_hold_every_row_once(tmp_path):
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "run.py", *RUN, f"hydra.run.dir={out}"], cwd=ROOT,
-                            env={**os.environ, "MUJOCO_GL": "disable"}, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-    caught = kill_and_roll_back(proc, out / "checkpoints" / "last.pt", keep_below=16, kill_at=40)
     # back to 8 episodes: the first sitting's file holds rows beyond it (wandb writes it every second)
-    assert caught and not (out / "summary.json").exists(), "the run was not caught mid-way"
-    res = run([f"resume={out}"])
+    res = killed_and_resumed(RUN, out, keep_below=16, kill_at=40)
     assert res.returncode == 0, res.stderr[-2000:]
     state = json.loads((out / "wandb.json").read_text())
     assert set(state) == {"group", "sittings"}
