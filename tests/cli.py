@@ -1,4 +1,5 @@
-"""Running stepwise's command-line programs the way a user does, in a subprocess."""
+"""Running stepwise's command-line programs the way a user does, each in a process of its own
+(forked from tests/forkserver.py's server, which has done the imports)."""
 import os
 import subprocess
 import sys
@@ -19,10 +20,12 @@ TINY_SINGLE = ["curriculum=single", "curriculum.stages.train.episodes=8", "env.t
                "eval.every=4", "eval.episodes=2", "progress=false"]
 
 
-def run(args, script="run.py", timeout=600, **kw):
-    env = {**os.environ, "MUJOCO_GL": "disable"}
-    return subprocess.run([sys.executable, script, *args], cwd=ROOT, env=env, capture_output=True,
-                          text=True, timeout=timeout, **kw)
+def run(args, script="run.py", timeout=600, env=None):
+    """`python <script> <args>` in the project (script "-m": args[0] is a module), as subprocess.run
+    with capture_output and text would give it."""
+    from tests import forkserver
+    return forkserver.run([script, *args], cwd=ROOT, env={**os.environ, "MUJOCO_GL": "disable", **(env or {})},
+                          timeout=timeout)
 
 
 def kill_when(proc, checkpoint: Path, ready, timeout=300, poll=0.05) -> None:

@@ -6,7 +6,11 @@ pytest-xdist spreads them over the cores. They run in a scratch copy of the proj
 the code, a copy of conf/ whose stage lengths and trial counts are shrunk), one per test process;
 no command reads what another wrote (compare.py commands read the committed docs/results/).
 Appended overrides shrink episodes (env.time_limit) and evaluations and keep single runs in
-directories of their own.
+directories of their own; a sweep over seeds plays its first seed (the other axes stay). The
+joblib launcher's options (a way to spread jobs over processes, not what a job computes) run as
+written in the first command that has them; elsewhere they are dropped and the jobs run in the
+test's process, and a command that is then another's twin as it runs (a stage length it sets
+is shrunk to the 2 episodes the configs' are) is that one's check.
 Synopsis lines (with <placeholders> or [options]) are not runnable and are skipped, as is
 the SLURM line (no cluster here; the same line with submitit_local runs), the Ray line (it joins a
 running cluster: tests/test_ray.py starts one), the lines marked "the study loop", which
@@ -21,6 +25,7 @@ import sys
 
 import pytest
 
+from tests import forkserver
 from tests.cli import DOC_PAGES, ROOT, doc_lines
 from tests.test_committed_tables import COMPARISONS
 
@@ -29,7 +34,8 @@ TINY = ["env.time_limit=0.25", "sim.num_envs=4", "eval.every=0", "progress=false
 SHRINK = [(r"\bmax_episodes: \d+", "max_episodes: 2"), (r"\btotal_episodes: \d+", "total_episodes: 6"),
           (r"\bmin_episodes: \d+", "min_episodes: 0"), (r"\bepisodes: \d+", "episodes: 2"),
           (r"\bn_trials: \d+", "n_trials: 2"),
-          (r"range\(\d+, \d+, \d+\)", "range(0, 3)"), (r"seed: range\(\d+\)", "seed: range(2)")]
+          (r"range\(\d+, \d+, \d+\)", "range(0, 3)"), (r"seed: range\(\d+\)", "seed: range(1)")]
+JOBLIB = " hydra/launcher=joblib hydra.launcher.n_jobs=2 sim.nthread=1"
 
 
 def readme_commands():
@@ -64,9 +70,16 @@ def runnable_commands():
     and the report's compare.py lines that write a committed table run in tests/test_committed_tables.py
     (which also checks their numbers)."""
     committed = {cmd for cmd, _ in COMPARISONS}
-    return list(dict.fromkeys(c for c in readme_commands() if not re.search(r"<\w|\[", c)
-                              and "submitit_slurm" not in c and c not in committed
-                              and "hydra/launcher=ray" not in c))  # tests/test_ray.py starts a cluster for that one
+    lines = [c for c in readme_commands() if not re.search(r"<\w|\[", c)
+             and "submitit_slurm" not in c and c not in committed
+             and "hydra/launcher=ray" not in c]  # tests/test_ray.py starts a cluster for that one
+    first = next(c for c in lines if JOBLIB in c)
+    twins = {}  # what a command runs here -> the command
+    for c in lines:
+        runs = c if c == first else c.replace(JOBLIB, "")
+        runs = re.sub(r" curriculum\.stages\.\w+\.episodes=\d+", "", re.sub(r"\bseed=(\d+),[\d,]+", r"seed=\1", runs))
+        twins.setdefault(runs, c if c == first else c.replace(JOBLIB, ""))
+    return list(twins.values())
 
 
 COMMANDS = runnable_commands()
@@ -93,7 +106,7 @@ def test_a_doc_command_line_runs(k, scratch):
     args = [a for a in args if a]  # the shell's own word splitting and quotes, as a user's shell does
     assert args[0] == "python"
     if args[1] in ("run.py",):
-        args += TINY
+        args = [re.sub(r"^seed=(\d+),[\d,]+$", r"seed=\1", a) for a in args] + TINY
         # a stage length the command sets (or searches) is shrunk by a later override of it
         args += sorted({f"{key}=2" for key in re.findall(r"(curriculum\.stages\.\w+\.episodes)=", cmd)})
         if "-m" in args:
@@ -105,8 +118,7 @@ def test_a_doc_command_line_runs(k, scratch):
             args.append(f"hydra.run.dir=runs/readme/{k}")
     elif args[1] == "compare.py":  # its table and plots to the scratch dir, not into docs/
         args += ["--out", f"runs/readme/{k}"]
-    res = subprocess.run([sys.executable, *args[1:]], cwd=scratch, env=env, capture_output=True, text=True,
-                         timeout=900)
+    res = forkserver.run(args[1:], cwd=scratch, env=env, timeout=900)
     assert res.returncode == 0, f"doc command failed: {cmd}\n{res.stderr[-2500:]}"
 
 

@@ -143,7 +143,7 @@ def test_kill_and_resume_matches_the_uninterrupted_run_row_for_row(agent, logger
         assert "perf/env_steps_per_s" in tb or len(metrics) < 100
 
 
-LONG_STAGE = REINFORCE + ["curriculum.stages.one_defender.episodes=300", "checkpoint_every=1000"]
+LONG_STAGE = REINFORCE + ["curriculum.stages.one_defender.episodes=120", "checkpoint_every=1000"]
 
 
 @pytest.fixture(scope="module")
@@ -172,7 +172,7 @@ def test_sigterm_or_ctrl_c_stops_a_run_with_a_checkpoint_at_its_last_row_and_res
     from curriculum.checkpoint import read as read_checkpoint
     ck = read_checkpoint(out / "checkpoints" / "last.pt", "test")
     kept = len(rows(out / "metrics.csv"))
-    assert 40 <= kept < 310 and ck["mid_stage"] and ck["progress"]["episodes"] == kept  # nothing lost
+    assert 40 <= kept < 130 and ck["mid_stage"] and ck["progress"]["episodes"] == kept  # nothing lost
     assert f"stepwise: stopped by {signame} at episode {kept}; python run.py resume={out}" in stderr
     assert "Traceback" not in stderr
     res = run([f"resume={out}"])

@@ -1,0 +1,122 @@
+"""Run stepwise's programs for tests without paying their imports every time.
+
+A server process imports what the programs import (torch and its compiler front end, which
+torch's optimizers load on first use, MuJoCo, dm_control's soccer, Hydra, Optuna) and then, per
+command, forks a child that runs the program as `python <script> <args>` would: its own process
+with its own pid, exit status, argv, working directory, environment, stdout and stderr, its
+non-daemon threads joined and its exit handlers run at the end. Only the imports are shared, and
+the server never runs a torch operation or starts a thread, so forking it is safe. About 4 s of
+every run.py's start-up here; tests/cli.py's `run` and tests/test_readme.py use it.
+
+Commands that need another GL backend than MUJOCO_GL=disable (rendering) run as real processes.
+"""
+from __future__ import annotations
+
+import json
+import os
+import select
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _child(req: dict) -> None:
+    """In the forked child: become `python <argv...>` in req's cwd and environment, then exit."""
+    import atexit
+    import runpy
+    import threading
+    import traceback
+    code = 1
+    try:
+        os.chdir(req["cwd"])
+        os.environ.clear()
+        os.environ.update(req["env"])
+        for fd, path, mode in ((0, os.devnull, os.O_RDONLY), (1, req["stdout"], os.O_WRONLY), (2, req["stderr"], os.O_WRONLY)):
+            os.dup2(os.open(path, mode), fd)
+        argv = req["argv"]
+        if argv[0] == "-m":
+            sys.argv, sys.path[0] = [argv[1], *argv[2:]], os.getcwd()
+            runpy.run_module(argv[1], run_name="__main__", alter_sys=True)
+        else:
+            sys.argv, sys.path[0] = list(argv), os.path.dirname(os.path.abspath(argv[0]))
+            runpy.run_path(argv[0], run_name="__main__")
+        code = 0
+    except SystemExit as e:
+        if e.code is None or isinstance(e.code, int):
+            code = e.code or 0
+        else:
+            print(e.code, file=sys.stderr)
+    except BaseException:
+        traceback.print_exc()
+    finally:
+        try:  # as the interpreter ends: non-daemon threads, then exit handlers, then the buffers
+            threading._shutdown()
+            atexit._run_exitfuncs()
+            sys.stdout.flush()
+            sys.stderr.flush()
+        finally:
+            os._exit(code)
+
+
+def serve() -> None:
+    """The server's loop: a JSON request per line on stdin; replies "<pid>" then "<exit status>"."""
+    os.environ["MUJOCO_GL"] = "disable"
+    import torch  # noqa: F401
+    import torch._dynamo  # noqa: F401  (what torch.optim imports on an optimizer's first construction)
+    import mujoco  # noqa: F401
+    import optuna  # noqa: F401
+    import hydra  # noqa: F401
+    from dm_control.locomotion import soccer  # noqa: F401
+    out = sys.stdout
+    for line in sys.stdin:
+        req = json.loads(line)
+        pid = os.fork()
+        if pid == 0:
+            _child(req)
+        out.write(f"{pid}\n")
+        out.flush()
+        _, status = os.waitpid(pid, 0)
+        out.write(f"{os.waitstatus_to_exitcode(status)}\n")
+        out.flush()
+
+
+class Server:
+    """One server per test process, started on first use."""
+    proc = None
+
+    @classmethod
+    def run(cls, argv, cwd, env, timeout) -> subprocess.CompletedProcess:
+        if cls.proc is None or cls.proc.poll() is not None:
+            cls.proc = subprocess.Popen([sys.executable, "-m", "tests.forkserver"], cwd=ROOT, stdin=subprocess.PIPE,
+                                        stdout=subprocess.PIPE, text=True, env={**os.environ, "MUJOCO_GL": "disable"})
+        with tempfile.TemporaryDirectory() as tmp:
+            paths = {k: os.path.join(tmp, k) for k in ("stdout", "stderr")}
+            for p in paths.values():
+                open(p, "w").close()
+            cls.proc.stdin.write(json.dumps({"argv": list(argv), "cwd": str(cwd), "env": dict(env), **paths}) + "\n")
+            cls.proc.stdin.flush()
+            pid = int(cls.proc.stdout.readline())
+            if not select.select([cls.proc.stdout], [], [], timeout)[0]:
+                os.kill(pid, 9)
+                cls.proc.stdout.readline()
+                raise subprocess.TimeoutExpired(argv, timeout)
+            code = int(cls.proc.stdout.readline())
+            text = {k: Path(p).read_text(errors="replace") for k, p in paths.items()}
+        return subprocess.CompletedProcess([sys.executable, *argv], code, text["stdout"], text["stderr"])
+
+
+def run(argv, cwd=ROOT, env=None, timeout=600) -> subprocess.CompletedProcess:
+    """`python <argv...>` in cwd with env (default: this environment): as subprocess.run with
+    capture_output and text, forked from the server when MUJOCO_GL is disable."""
+    env = dict(os.environ if env is None else env)
+    if env.get("MUJOCO_GL", "disable") != "disable":
+        return subprocess.run([sys.executable, *argv], cwd=cwd, env=env, capture_output=True, text=True,
+                              timeout=timeout)
+    return Server.run(argv, cwd, env, timeout)
+
+
+if __name__ == "__main__":
+    serve()
