@@ -7,6 +7,7 @@ defaults:
   - agent: reinforce
   - sim: batch
   - logger: csv           # logger=tensorboard adds TensorBoard files (conf/logger/)
+  - opponent: null        # opponent=learn: a second learner plays the defenders (conf/opponent/)
   - _self_
   - search: null          # a tuning preset for hydra/sweeper=optuna: -m search=shaping (conf/search/)
 
@@ -15,6 +16,11 @@ checkpoint_every: 1000    # training episodes between checkpoints (also at every
 objective: auto           # auto | eval | train: what run.py returns to sweepers
 progress: true
 resume: null              # a run directory to continue: python run.py resume=runs/<date>/<time>
+opponent:                 # the away learner, for tasks whose env.opponents is learn (curriculum/away.py)
+  agent: {}               # its agent config: keys over the attackers' (agent); {}: the same learner
+  reward: zero_sum        # minus the attackers' extrinsic reward, every step
+  schedule: simultaneous  # simultaneous | alternate (one team learns at a time)
+  team_change: 1000       # alternate: training episodes before the learning team swaps
 eval:
   every: 500              # training episodes between evaluations on the final task; 0 = off
   episodes: 32

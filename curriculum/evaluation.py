@@ -11,16 +11,22 @@ import numpy as np
 from envs import make_vec_env
 
 
-def play_episodes(agent, env_cfg, sim, episodes: int, seed: int, greedy: bool, rng, reward=None):
+def play_episodes(agent, env_cfg, sim, episodes: int, seed: int, greedy: bool, rng, reward=None, away=None):
     """`episodes` environments, one episode each: (success, return, length), arrays of that length.
-    `reward` (optional) scores each step's events; without it the returns are 0."""
+    `reward` (optional) scores each step's events; without it the returns are 0. `away`: the
+    agent that plays learned defenders (opponent `learn`), acting as the attackers' agent does."""
     env = make_vec_env(env_cfg, dataclasses.replace(sim, num_envs=episodes), seed=seed)
     obs = env.reset()
+    if env.learned and away is None:
+        raise ValueError("the scenario's defenders are learned (opponent 'learn'): give the away agent")
     done = np.zeros(env.num_envs, bool)
     success, ret, length = np.zeros_like(done), np.zeros(env.num_envs), np.zeros(env.num_envs)
     while not done.all():
         actions = agent.policy(obs, greedy=greedy, rng=rng)
-        obs, ev, _ = env.step(actions)
+        if env.learned:
+            obs, ev, _ = env.step(actions, away.policy(env.away_obs, greedy=greedy, rng=rng))
+        else:
+            obs, ev, _ = env.step(actions)
         live = ~done
         if reward is not None:
             ret[live] += reward(ev).sum(1)[live]
@@ -58,6 +64,9 @@ def panel(cfg) -> list:
         member = dataclasses.replace(env, opponents=entry.get("opponents", "still"),
                                      opponent_speed=entry.get("opponent_speed", 1.0))
         slots = resolve(member.opponents, member.opponent_speed, member.defenders, member.max_defenders, where)
+        if any(slot.learned for slot in slots):
+            raise ConfigError(f"{where}: 'learn' in the panel; its members are scripted, opponents that do not "
+                              "change while the attackers learn (a run's own learned defenders play its final task)")
         name = str(entry.get("name") or label(slots))
         if name in [n for n, _ in out]:
             raise ConfigError(f"{where}: a second member named {name!r}; give it another `name`")
@@ -78,6 +87,7 @@ def saved_policy(run_dir: Path, checkpoint: Path = None, defenders: int = None, 
     from curriculum.run_dir import RunDirError
     from curriculum.stages import stage_tasks
     from envs import layout
+    from opponents import resolve
 
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
@@ -98,10 +108,12 @@ def saved_policy(run_dir: Path, checkpoint: Path = None, defenders: int = None, 
             raise ConfigError(f"--defenders {defenders}: allowed 0..{env.max_defenders}")
         env.defenders = defenders
     if opponents is not None or opponent_speed is not None:
-        from opponents import resolve
         env.opponents = env.opponents if opponents is None else opponents
         env.opponent_speed = env.opponent_speed if opponent_speed is None else opponent_speed
         resolve(env.opponents, env.opponent_speed, env.defenders, env.max_defenders, "--opponents/--opponent-speed: env")
+    if any(slot.learned for slot in resolve(env.opponents, env.opponent_speed, env.defenders, env.max_defenders)):
+        raise ConfigError(f"{run_dir}: its final task's defenders are learned (opponent 'learn'), and this plays "
+                          "the attackers alone; give scripted defenders (--opponents, e.g. '[keeper, chase]')")
     agent = make_agent(cfg.agent, layout.obs_dim(env.max_defenders, env.history_obs), cfg.sim.num_envs,
                        seed=cfg.seed, obs_spec=layout.spec(env.max_defenders, env.history_obs))
     agent.load_state_dict(state["agent"])

@@ -6,10 +6,11 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional
 
 from agents import agent_config
-from curriculum.stages import CurriculumConfig, validate_curriculum
+from curriculum.stages import CurriculumConfig, learned_counts, validate_curriculum
 from config_error import ConfigError
 from envs.config import EnvConfig, SimConfig, validate_env, validate_sim
 from loggers.base import LoggerConfig, validate_logger
+from curriculum.away import OpponentConfig, away_agent_config, validate_opponent
 from rewards import RewardConfig
 
 OBJECTIVES = ("auto", "eval", "train")
@@ -58,6 +59,7 @@ class ExperimentConfig:
     # untyped here: each agent's own schema (agents/) checks it, so agent=ppo has PPO's keys
     agent: Dict[str, Any] = field(default_factory=lambda: {"name": "reinforce"})
     sim: SimConfig = field(default_factory=SimConfig)
+    opponent: OpponentConfig = field(default_factory=OpponentConfig)  # the away learner (env.opponents: learn)
     eval: EvalConfig = field(default_factory=EvalConfig)
     logger: LoggerConfig = field(default_factory=LoggerConfig)
     trial: TrialConfig = field(default_factory=TrialConfig)
@@ -79,8 +81,15 @@ def validate(cfg: ExperimentConfig) -> ExperimentConfig:
     validate_env(cfg.env)
     validate_sim(cfg.sim)
     agent_config(cfg.agent)
+    validate_opponent(cfg.opponent)
     validate_logger(cfg.logger)
     validate_curriculum(cfg.curriculum, cfg.env)
+    counts = set(learned_counts(cfg.curriculum, cfg.env)) - {0}
+    away = away_agent_config(cfg.agent, cfg.opponent.agent)
+    if len(counts) > 1 and (not away.shared_policy or getattr(away, "centralized_critic", False)):
+        raise ConfigError(f"stages with {' and '.join(map(str, sorted(counts)))} learned defenders: the away learner "
+                          "then needs one network for any number of them (opponent.agent.shared_policy true, "
+                          "no centralized_critic)")
     if cfg.objective not in OBJECTIVES:
         raise ConfigError(f"objective={cfg.objective!r}: allowed {', '.join(OBJECTIVES)}")
     if cfg.objective == "eval" and cfg.eval.every <= 0:

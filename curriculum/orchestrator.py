@@ -28,11 +28,13 @@ from curriculum import checkpoint as checkpoints, provenance
 from curriculum.run_dir import CsvLog, RunDirError, read_rows, write_json
 from curriculum.samplers import SAMPLERS, column_kinds
 from curriculum.scores import EpisodeScores
-from curriculum.stages import planned_episodes, scaled_stages, stage_sampler, stage_tasks
+from curriculum.stages import learned_count, planned_episodes, scaled_stages, stage_sampler, stage_tasks
 from curriculum.stop import Stopped, StopSignals
 from envs import layout, make_vec_env
 from envs.config import model_config
 from loggers import make_logger
+from opponents import label, resolve
+from curriculum.away import AwayTeam
 from rewards import Reward, RewardConfig, TaskRewards
 
 CURRICULUM_COLUMNS = ["row", "episode", "stage", "stage_name", "sampler", "rehearse"]  # + per task
@@ -104,13 +106,21 @@ class Orchestrator:
         self.panel = panel(cfg) or [(None, self.eval_task.env)]
         self.terms = sorted({t for r in self.stage_rewards for t in r.names})
         self.task_names = list(dict.fromkeys(t.name for o in own for t in o))
+        # opponent=learn: per stage, how many defenders the away learner plays (0: none)
+        self.learned = [learned_count(tasks, f"curriculum.stages.{n}") for tasks, (n, _) in zip(self.stage_tasks, self.stages)]
+        self.away_columns = ["opponent", "away_return"] if any(self.learned) else []
         self.columns = (["episode", "stage", "stage_name", "stage_episode", "task", "env_steps", "length",
-                         "success", "return", "extrinsic", "shaping"] + [f"r_{t}" for t in self.terms]
+                         "success", "return", "extrinsic", "shaping"] + self.away_columns + [f"r_{t}" for t in self.terms]
                         + ["touched_0", "touched_1", "goal", "own_goal", "ball_out", "timeout", "sim_seconds", "wall_seconds"])
         torch.set_num_threads(cfg.sim.torch_threads)  # MuJoCo's threads need the other cores
         spec = layout.spec(cfg.env.max_defenders, cfg.env.history_obs)
         self.agent = make_agent(cfg.agent, spec.dim, cfg.sim.num_envs, seed=cfg.seed, obs_spec=spec)
         self.agent.update_threads = cfg.sim.nthread
+        self.away = None if not any(self.learned) else AwayTeam(
+            cfg.opponent, cfg.agent, max(self.learned), cfg.sim.num_envs, cfg.env.history_obs,
+            seed=cfg.seed + 100_003, threads=cfg.sim.nthread)
+        self.labels = [[label(resolve(t.env.opponents, t.env.opponent_speed, t.env.defenders, t.env.max_defenders))
+                        for t in tasks] for tasks in self.stage_tasks]
         for name, stage in self.stages:
             sampler = stage_sampler(stage, f"curriculum.stages.{name}")[0]
             if SAMPLERS[sampler].uses_scores and type(self.agent).values is Agent.values:
@@ -126,6 +136,8 @@ class Orchestrator:
                 raise RunDirError(f"resume={self.run_dir}: {self.run_dir / checkpoints.CHECKPOINT} was written for "
                                   f"observation layout {checkpoint['layout']}, and this run's is {self.layout}")
             self.agent.load_state_dict(checkpoint["agent"])
+            if self.away is not None:
+                self.away.load_state_dict(checkpoint["away"])
             self.state = checkpoint["progress"]
             if checkpoint["mid_stage"]:
                 if checkpoint["env"] is None:
@@ -147,6 +159,9 @@ class Orchestrator:
         self.curriculum = CsvLog(self.run_dir / "curriculum.csv", CURRICULUM_COLUMNS + [
             f"{k}_{t}" for t in self.task_names for k in column_kinds()],
             keep_rows=self.state.get("curriculum_rows", 0))
+        self.away_updates = None if self.away is None else CsvLog(
+            self.run_dir / "away_updates.csv", ["update", "episode", "env_steps", *self.away.agent.stats_keys],
+            keep_rows=self.state.get("away_updates", 0))
         if checkpoint is not None:  # the view again from the rows the checkpoint kept
             self.log.rebuild(*(read_rows(self.run_dir / f)
                                for f in ("metrics.csv", "eval.csv", "updates.csv", "curriculum.csv")))
@@ -168,7 +183,7 @@ class Orchestrator:
             except Stopped as e:
                 status, reason = "stopped", str(e)
             finally:
-                for log in (self.metrics, self.evals, self.updates, self.curriculum):
+                for log in self._csvs():
                     log.close()
                 self.progress.close()
             if status == "stopped":  # no summary: the run is unfinished, and resumes
@@ -202,10 +217,12 @@ class Orchestrator:
         env.draw_tasks = lambda ids: self._draw(ids, sampler, draw_rng, stage.rehearse, own, len(tasks))
         scores = None if not sampler.uses_scores else EpisodeScores(
             n, self.stage_envs[si].max_steps, sampler.gamma, sampler.gae_lambda)
+        away = self.away if self.learned[si] else None  # the away learner plays this stage's defenders
         if self.resume_point is not None:
             ck, self.resume_point = self.resume_point, None
             env.load_state_dict(ck["env"])
             obs, acc, length = ck["obs"], ck["acc"], ck["length"]
+            away_obs, away_acc = ck.get("away_obs"), ck.get("away_acc", np.zeros(n))
             promo.load_state_dict(ck["promotion"])
             if "sampler" in ck:  # checkpoints from before task samplers had one task
                 sampler.load_state_dict(ck["sampler"])
@@ -220,6 +237,9 @@ class Orchestrator:
                 obs = env.stagger(np.random.default_rng([cfg.seed, si, 23]).integers(0, steps, n))
             self.agent.start_stage(n, self.stage_envs[si].max_steps,
                                    reset_optimizer=si > 0 and cfg.curriculum.reset_optimizer)
+            away_obs, away_acc = env.away_obs, np.zeros(n)
+            if away is not None:
+                away.agent.start_stage(n, self.stage_envs[si].max_steps, reset_optimizer=False)
             acc = np.zeros((n, len(reward.names)))
             length = np.zeros(n, int)  # control steps of each environment's running episode
             st.setdefault("stage_start", {})[name] = st["episodes"] + 1
@@ -231,28 +251,40 @@ class Orchestrator:
         next_checkpoint = (st["episodes"] // cfg.checkpoint_every + 1) * cfg.checkpoint_every
         promoted = None
         while promoted is None:
-            actions = self.agent.act(obs)
+            learns = self.away is None or self.away.learns("attackers")
+            actions = self.agent.act(obs) if learns else self.agent.policy(obs, greedy=False, rng=self.away.rng)
             values = None if scores is None else self.agent.values(obs)
-            next_obs, ev, final_obs = env.step(actions)
+            if away is None:
+                next_obs, ev, final_obs = env.step(actions)
+            else:
+                away_actions = away.act(away_obs)
+                next_obs, ev, final_obs = env.step(actions, away_actions)
             per_term = reward(ev)
             st["env_steps"] += n
             st["sim_seconds"] += n * dt
-            stats = self.agent.step(Transition(obs, actions, per_term.sum(1), ev.terminated,
-                                               ev.timeout, final_obs))
+            stats = None if not learns else self.agent.step(Transition(obs, actions, per_term.sum(1), ev.terminated,
+                                                                       ev.timeout, final_obs))
+            if away is not None:
+                away_reward = away.reward(reward.extrinsic(per_term))
+                self._check(away.step(away_obs, away_actions, away_reward, ev, env.away_final_obs), away=True)
+                away_acc += away_reward
+                away_obs = env.away_obs
             acc += per_term
             if scores is not None:
                 scores.record(length, values, per_term.sum(1))
             obs = next_obs
             rate_steps += n
             length += 1
-            eval_due = False
+            eval_due, ended = False, 0
             for i in np.flatnonzero(ev.done):
                 st["episodes"] += 1
+                ended += 1
                 task, success = int(ev.task[i]), bool(ev.success[i])
                 score = None if scores is None else scores.finish(  # bootstrapped if cut by the time limit
                     i, int(length[i]), 0.0 if ev.terminated[i] else float(self.agent.values(final_obs[i:i + 1])[0]))
-                self._write_row(si, name, promo.count + 1, ev, i, acc[i], reward, int(length[i]), tasks[task].name)
-                acc[i], length[i] = 0.0, 0
+                self._write_row(si, name, promo.count + 1, ev, i, acc[i], reward, int(length[i]), tasks[task].name,
+                                (self.labels[si][task], away_acc[i]) if self.away is not None else None)
+                acc[i], length[i], away_acc[i] = 0.0, 0, 0.0
                 promoted = promo.add(success, own=task < own)
                 if task < own and sampler.observe(task, success, score):
                     self._curriculum_row(si, name, stage, sampler)
@@ -263,8 +295,12 @@ class Orchestrator:
                 if promoted:
                     break
             self._check(stats)  # after the rows, so an update's row counts this step's episodes
+            if away is not None:
+                self._swap(away.episodes_done(ended), n, self.stage_envs[si].max_steps)
             if promoted:
                 self._check(self.agent.end_stage())
+                if away is not None:
+                    self._check(away.agent.end_stage(), away=True)
             if eval_due:
                 self._evaluate(si, name, promo.count)
             if promoted:
@@ -277,7 +313,7 @@ class Orchestrator:
                                       f"'{promoted}' (success {promo.success_rate():.1%} over the window)")
                 self._checkpoint(None, None, None, None, None)
             elif st["episodes"] >= next_checkpoint or self.stop.signum:
-                self._checkpoint(env, obs, acc, length, promo, sampler, draw_rng, scores)
+                self._checkpoint(env, obs, acc, length, promo, sampler, draw_rng, scores, (away_obs, away_acc))
                 next_checkpoint += cfg.checkpoint_every  # a stop's checkpoint ends the run: no next one
             if self.stop.signum:
                 self._stopped(env)
@@ -313,7 +349,17 @@ class Orchestrator:
         self.curriculum.write(row)
         self.log.curriculum(row)
 
-    def _write_row(self, si, name, stage_episode, ev, i, acc_i, reward, length, task) -> None:
+    def _swap(self, team, n, max_steps) -> None:
+        """opponent.schedule=alternate: `team` learns from now on; the other stops (it learns from
+        what is complete, if its agent does) and the new learner starts on fresh data."""
+        if team is None:
+            return
+        start, stop = (self.agent, self.away.agent) if team == "attackers" else (self.away.agent, self.agent)
+        self._check(stop.end_stage(), away=stop is self.away.agent)
+        start.start_stage(n, max_steps, reset_optimizer=False)
+        self.progress.message(f"episode {self.state['episodes']}: the {team} learn, the others play frozen")
+
+    def _write_row(self, si, name, stage_episode, ev, i, acc_i, reward, length, task, away=None) -> None:
         st = self.state
         k = int(ev.task[i])
         per_term = dict(zip(reward.names, acc_i))
@@ -325,24 +371,32 @@ class Orchestrator:
                "goal": int(ev.goal[i]), "own_goal": int(ev.own_goal[i]), "ball_out": int(ev.ball_out[i]),
                "timeout": int(ev.timeout[i]), "sim_seconds": round(st["sim_seconds"], 3),
                "wall_seconds": round(time.time() - self.t0, 3)}
+        if away is not None:  # opponent=learn runs: who defended, and the defenders' return
+            row["opponent"], row["away_return"] = away[0], float(away[1])
         for t in self.terms:
             row[f"r_{t}"] = float(per_term.get(t, 0.0))
         self.metrics.write(row)
         self.log.episode(row)
 
-    def _check(self, stats) -> None:
-        """After an update (stats not None): log it; stop on a non-finite loss or parameter."""
+    def _check(self, stats, away: bool = False) -> None:
+        """After an update (stats not None): log it; stop on a non-finite loss or parameter.
+        away: the away learner's update (away_updates.csv)."""
         if stats is None:
             return
         st = self.state
-        st["updates"] += 1
-        row = {"update": st["updates"], "episode": st["episodes"], "env_steps": st["env_steps"], **stats}
-        self.updates.write(row)
-        self.log.update(row)
+        key = "away_updates" if away else "updates"
+        st[key] = st.get(key, 0) + 1
+        row = {"update": st[key], "episode": st["episodes"], "env_steps": st["env_steps"], **stats}
+        if away:
+            self.away_updates.write(row)
+        else:
+            self.updates.write(row)
+            self.log.update(row)
+        agent = self.away.agent if away else self.agent
         bad = {k: v for k, v in stats.items() if k.endswith("loss") and not np.isfinite(v)}
-        if bad or not self.agent.finite():
+        if bad or not agent.finite():
             losses = ", ".join(f"{k} {v}" for k, v in stats.items() if k.endswith("loss"))
-            raise TrainingError(f"NaN in the learner at episode {self.state['episodes']} ({losses}); "
+            raise TrainingError(f"NaN in the {'away ' if away else ''}learner at episode {self.state['episodes']} ({losses}); "
                                 f"the last good checkpoint is {self.run_dir / 'checkpoints/last.pt'}")
 
     def _evaluate(self, si: int, name: str, stage_episodes: int) -> None:
@@ -353,7 +407,8 @@ class Orchestrator:
         for member, env in self.panel:  # every member from the same start positions (paired)
             members[member] = play_episodes(self.agent, env, cfg.sim, cfg.eval.episodes,
                                             10_000_019 + cfg.seed * 1000 + k, cfg.eval.greedy,
-                                            np.random.default_rng([cfg.seed, k, 17]), self.eval_reward)
+                                            np.random.default_rng([cfg.seed, k, 17]), self.eval_reward,
+                                            away=None if self.away is None else self.away.agent)
         success, ret, length = (np.mean([m[j].mean() for m in members.values()]) for j in range(3))
         final = si == len(self.stages) - 1
         rate = float(success.mean())
@@ -377,10 +432,10 @@ class Orchestrator:
         if self.report is not None:  # at the scheduled point, the same steps in every trial
             self.report(scheduled, rate)
 
-    def _checkpoint(self, env, obs, acc, length, promo, sampler=None, draw_rng=None, scores=None) -> None:
+    def _checkpoint(self, env, obs, acc, length, promo, sampler=None, draw_rng=None, scores=None, away=None) -> None:
         """Everything the loop needs to go on exactly; env None at a stage boundary. Composer
         environments cannot be saved, so their runs resume only from stage boundaries."""
-        for log in (self.metrics, self.evals, self.updates, self.curriculum):
+        for log in self._csvs():
             log.flush()
         self.log.flush()  # a view's buffered rows out before the checkpoint that accounts for them
         self.state["wall"] = time.time() - self.t0
@@ -389,9 +444,15 @@ class Orchestrator:
             "config": full_config(self.cfg), "config_digest": self.digest,
             "env": env.state_dict() if hasattr(env, "state_dict") else None,
             "obs": obs, "acc": acc, "length": length, "promotion": None if promo is None else promo.state_dict(),
-            "mid_stage": env is not None, **({} if sampler is None else {
+            "mid_stage": env is not None,
+            **({} if self.away is None else {"away": self.away.state_dict()}),
+            **({} if away is None or away[0] is None else {"away_obs": away[0], "away_acc": away[1]}),
+            **({} if sampler is None else {
                 "sampler": sampler.state_dict(), "draw_rng": draw_rng.bit_generator.state}),
             **({} if scores is None else {"scores": scores.state_dict()})})
+
+    def _csvs(self) -> list:
+        return [self.metrics, self.evals, self.updates, self.curriculum] + [self.away_updates] * (self.away is not None)
 
     def _final_rate(self) -> float:
         window = self.state["final_window"]

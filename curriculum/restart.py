@@ -23,7 +23,10 @@ VOLATILE = ("resume", "progress", "checkpoint_every", "trial", "sim.nthread", "s
             "logger.views", "logger.tracking_uri", "logger.experiment", "logger.mode", "logger.entity")
 DONE = ("finished", "failed", "pruned")  # a summary with one of these is final: rerunning repeats it
 # keys added after runs were published: at these defaults they are not part of a run's identity
-LATER_KEYS = {"env.opponents": "still", "env.opponent_speed": 1.0, "eval.opponents": []}
+LATER_KEYS = {"env.opponents": "still", "env.opponent_speed": 1.0, "eval.opponents": [],
+              "opponent.agent": {}, "opponent.reward": "zero_sum", "opponent.schedule": "simultaneous",
+              "opponent.team_change": 1000}
+LATER_SECTIONS = ("opponent",)  # sections added later: left out of a run's identity when empty
 
 
 def full_config(cfg) -> dict:
@@ -44,6 +47,9 @@ def config_record(cfg) -> dict:
         section, last = key.split(".")
         if tree.get(section, {}).get(last, default) == default:
             tree.get(section, {}).pop(last, None)
+    for section in LATER_SECTIONS:
+        if tree.get(section, None) == {}:
+            del tree[section]
     for stage in (tree.get("curriculum", {}).get("stages") or {}).values():
         for key, default in LATER_STAGE_KEYS.items():  # a run from before these keys is the same run
             if key in stage and stage[key] == default:

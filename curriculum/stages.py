@@ -144,6 +144,35 @@ def same_model(tasks: list, where: str) -> None:
                           f"{', '.join(k for k in ENV_TASK_KEYS if k != 'name')}; env.{e} differs") from None
 
 
+def learned_count(tasks: list, where: str) -> int:
+    """How many defenders the away learner plays in these tasks (a stage's, rehearsed ones
+    included), 0 when no defender's opponent is `learn`. Every environment of a stage hands the
+    learner a step, so a stage's tasks are all learned or all scripted, with every slot alike."""
+    from opponents import resolve
+    learned = {}
+    for t in tasks:
+        slots = resolve(t.env.opponents, t.env.opponent_speed, t.env.defenders, t.env.max_defenders, where)
+        kinds = {s.learned for s in slots}
+        if len(kinds) > 1:
+            raise ConfigError(f"{where}: task {t.name!r} has learned and scripted defenders; `learn` plays "
+                              "every defender of a task (give env.opponents: learn)")
+        learned[t.name] = (True in kinds, t.env.defenders)
+    if len({k for k, _ in learned.values()}) > 1:
+        which = ", ".join(n for n, (k, _) in learned.items() if k)
+        raise ConfigError(f"{where}: tasks {which} have learned defenders and the others scripted ones; "
+                          "a stage's tasks (rehearsed ones included) are all `learn` or none")
+    counts = {d for k, d in learned.values() if k}
+    if len(counts) > 1:
+        raise ConfigError(f"{where}: learned defenders in tasks of {sorted(counts)} defenders; in one stage "
+                          "the away learner plays one defender count")
+    return counts.pop() if counts else 0
+
+
+def learned_counts(cfg: CurriculumConfig, base: EnvConfig) -> list:
+    """Per stage (its own tasks), how many defenders the away learner plays (0: none)."""
+    return [learned_count(stage_tasks(base, s, n), f"curriculum.stages.{n}") for n, s in scaled_stages(cfg)]
+
+
 def stage_sampler(stage, where: str):
     """(name, options) of the stage's sampler; null means fixed for one task, else mixture."""
     spec = stage.sampler if stage.sampler is not None else ("mixture" if stage.tasks else "fixed")
@@ -176,6 +205,7 @@ def validate_curriculum(cfg: CurriculumConfig, base_env: EnvConfig) -> None:
         if s.rehearse > 0 and not earlier:
             raise ConfigError(f"{where}.rehearse={s.rehearse}: the first stage has no earlier tasks to rehearse")
         same_model(tasks + (earlier if s.rehearse > 0 else []), where)
+        learned_count(tasks + (earlier if s.rehearse > 0 else []), where)
         earlier += tasks
     before = 0
     for name, s, most in ends_by(cfg):

@@ -33,23 +33,33 @@ def _sensor_cols(physics, sensors) -> list:
     return cols
 
 
-class _Layout:
-    """Where each observation piece of each attacker comes from in MuJoCo's arrays."""
+def _landmarks(arena, away: bool) -> list:
+    """dm_control soccer observables.py: the landmarks and their features (home team); the away
+    team's under their mirrored names (envs/layout.py: MIRROR)."""
+    home = [
+        ("team_goal_back_right", arena.home_goal.lower[:2]), ("team_goal_mid", arena.home_goal.mid),
+        ("team_goal_front_left", arena.home_goal.upper[:2]), ("field_front_left", arena.field.upper),
+        ("opponent_goal_back_left", arena.away_goal.upper[:2]), ("opponent_goal_mid", arena.away_goal.mid),
+        ("opponent_goal_front_right", arena.away_goal.lower[:2]), ("field_back_right", arena.field.lower),
+    ]
+    feature = dict(home)
+    return [(name, feature[layout.MIRROR[name]]) for name, _ in home] if away else home
 
-    def __init__(self, template: ComposerScenario, cfg: EnvConfig):
+
+class _Layout:
+    """Where each observation piece of each player of one team comes from in MuJoCo's arrays:
+    the attackers (home), or with `away` the defenders as a learner sees them."""
+
+    def __init__(self, template: ComposerScenario, cfg: EnvConfig, away: bool = False):
         task, ph = template.task, template.physics
-        self.sl = layout.slices(cfg.max_defenders, cfg.history_obs)
-        arena = task.arena
-        # dm_control soccer observables.py: the landmarks, their features and origins (home team)
-        self.landmarks = [
-            ("team_goal_back_right", arena.home_goal.lower[:2]), ("team_goal_mid", arena.home_goal.mid),
-            ("team_goal_front_left", arena.home_goal.upper[:2]), ("field_front_left", arena.field.upper),
-            ("opponent_goal_back_left", arena.away_goal.upper[:2]), ("opponent_goal_mid", arena.away_goal.mid),
-            ("opponent_goal_front_right", arena.away_goal.lower[:2]), ("field_back_right", arena.field.lower),
-        ]
-        self.src, self.dst = [], []  # per attacker: sensordata columns -> observation columns
+        self.sl = layout.slices(cfg.max_defenders, cfg.history_obs, away)
+        self.landmarks = _landmarks(task.arena, away)
+        players = task.defenders if away else task.attackers
+        others = ((["teammate_0"] if len(players) > 1 else []) + ["opponent_0", "opponent_1"] if away
+                  else ["teammate_0"] + [f"opponent_{k}" for k in range(cfg.defenders)])
+        self.src, self.dst = [], []  # per player: sensordata columns -> observation columns
         self.root, self.kick_q, self.kick_v = [], [], []
-        for i, w in enumerate(task.attackers):
+        for i, w in enumerate(players):
             sensors = {
                 "end_effectors_pos": w.end_effectors_pos_sensors,
                 "sensors_accelerometer": [w.mjcf_model.find("sensor", "sensor_torso_accel")],
@@ -59,7 +69,7 @@ class _Layout:
                 "ball_ego_linear_velocity": [w.ball_ego_linvel_sensor],
                 "ball_ego_angular_velocity": [w.ball_ego_angvel_sensor],
             }
-            for prefix in ["teammate_0"] + [f"opponent_{k}" for k in range(cfg.defenders)]:
+            for prefix in others:
                 for piece in ("ego_position", "ego_linear_velocity", "ego_orientation"):
                     name = f"{prefix}_{piece}"
                     if name in self.sl:
@@ -77,9 +87,14 @@ class _Layout:
             kick = w.mjcf_model.find("joint", "kick")
             self.kick_q.append(int(ph.bind(kick).qposadr))
             self.kick_v.append(int(ph.bind(kick).dofadr))
-        self.present = [self.sl[f"opponent_{k}_present"].start for k in range(cfg.defenders)]
-        # per defender slot: its columns, zeroed in an episode where the defender is absent
-        self.slot = [np.r_[tuple(self.sl[n] for n, _ in layout.defender_slot(k))] for k in range(cfg.defenders)]
+        # per slot of another player who may be absent: (defenders needed, its columns), zeroed in
+        # an episode with fewer defenders; its presence column is among them
+        if away:
+            slots = [(2, layout.AWAY_TEAMMATE)] if len(players) > 1 else []
+        else:
+            slots = [(k + 1, layout.defender_slot(k)) for k in range(cfg.defenders)]
+        self.present = [self.sl[pieces[0][0]].start for _, pieces in slots]
+        self.slot = [(need, np.r_[tuple(self.sl[n] for n, _ in pieces)]) for need, pieces in slots]
 
 
 class BatchVecEnv:
@@ -101,6 +116,8 @@ class BatchVecEnv:
         self.batch = mj_batch.Batch(self.model, nsim=num_envs, nthread=min(nthread, num_envs),
                                     persistent=True)
         self.L = _Layout(template, cfg)
+        self.A = _Layout(template, cfg, away=True) if task.defenders else None  # learned defenders' view
+        self.away_dim = layout.obs_dim(0, cfg.history_obs, away=True)
         self.qpos, self.qvel, self.ctrl = (self.batch.bind(n) for n in ("qpos", "qvel", "ctrl"))
         self.sensordata, self.xpos, self.xmat, self.geom_xpos = (
             self.batch.bind(n) for n in ("sensordata", "xpos", "xmat", "geom_xpos"))
@@ -140,6 +157,8 @@ class BatchVecEnv:
         seeds = np.random.SeedSequence(seed).generate_state(num_envs)
         self.rngs = [np.random.default_rng(int(s)) for s in seeds]
         self.team = Team(self.tasks, seeds, cfg.defenders)
+        self.learned = self.team.learned
+        self.away_obs = self.away_final_obs = None  # (N, defenders, D') when a task's defenders learn
         self.prev_action = np.zeros((num_envs, 2, 3))
         self.steps = np.zeros(num_envs, int)
         self.touched = np.zeros((num_envs, 2), bool)
@@ -185,6 +204,8 @@ class BatchVecEnv:
 
     def reset(self) -> np.ndarray:
         self._reset_ids(np.arange(self.num_envs))
+        if self.learned:
+            self.away_obs = self._observe(away=True)
         return self._observe()
 
     def _throw_in(self, ids: np.ndarray) -> None:
@@ -197,14 +218,15 @@ class BatchVecEnv:
         self.batch.forward(np.asarray(ids, np.int32))
 
     # --- stepping --------------------------------------------------------------
-    def step(self, actions: np.ndarray):
+    def step(self, actions: np.ndarray, away: np.ndarray = None):
         """actions (N, 2, 3) -> obs (N, 2, D), Events over N, final_obs (N, 2, D): the
-        observation at the end of this step, before an ended episode's reset."""
+        observation at the end of this step, before an ended episode's reset. away (N, defenders,
+        3): the learned defenders' actions; then away_obs and away_final_obs are theirs."""
         n = self.num_envs
         actions = np.clip(actions, -1.0, 1.0)
         self.ctrl[:, self.act_idx] = actions.reshape(n, -1)
         if self.team.moves:  # from the state this step starts in, before any throw-in (as composer)
-            self.ctrl[:, self.def_act] = self.team.act(self._scene(), self.task).reshape(n, -1)
+            self.ctrl[:, self.def_act] = self.team.act(self._scene(), self.task, away).reshape(n, -1)
         self.prev_action[:] = actions
         if self.cfg.ball_out == "throw_in" and self.off_court.any():
             self._throw_in(np.flatnonzero(self.off_court))
@@ -226,12 +248,17 @@ class BatchVecEnv:
                          distances(*before, *self._positions(), self.goal_mid), task=self.task)
         self.touched = events.touched.copy()
         final_obs = self._observe()
+        if self.learned:
+            self.away_final_obs = self.away_obs = self._observe(away=True)
         obs = final_obs
         done = np.flatnonzero(events.done)
         if done.size:
             obs = final_obs.copy()
             self._reset_ids(done)
             obs[done] = self._observe()[done]
+            if self.learned:
+                self.away_obs = self.away_final_obs.copy()
+                self.away_obs[done] = self._observe(away=True)[done]
         return obs, events, final_obs
 
     def _scene(self) -> Scene:
@@ -255,12 +282,16 @@ class BatchVecEnv:
         first episodes of a stage end at different steps (new stages start in lockstep).
         Returns the observation, whose time_left follows."""
         self.steps[:] = steps
+        if self.learned:
+            self.away_obs = self._observe(away=True)
         return self._observe()
 
-    def _observe(self) -> np.ndarray:
-        L, n = self.L, self.num_envs
-        obs = np.zeros((n, 2, self.obs_dim))
-        for i in range(2):
+    def _observe(self, away: bool = False) -> np.ndarray:
+        """(N, 2, D) the attackers' observations; away: (N, defenders, D') the learned defenders'."""
+        L, n = (self.A, self.num_envs) if away else (self.L, self.num_envs)
+        obs = np.zeros((n, len(L.root), self.away_dim if away else self.obs_dim))
+        prev = self.ctrl[:, self.def_act].reshape(n, -1, 3) if away else self.prev_action
+        for i in range(len(L.root)):
             o = obs[:, i]
             o[:, L.dst[i]] = self.sensordata[:, L.src[i]]
             root_pos = self.xpos[:, L.root[i]]
@@ -268,18 +299,19 @@ class BatchVecEnv:
             o[:, L.sl["body_height"]] = root_pos[:, 2:3]
             o[:, L.sl["joints_pos"]] = self.qpos[:, L.kick_q[i]][:, None]
             o[:, L.sl["joints_vel"]] = self.qvel[:, L.kick_v[i]][:, None]
-            o[:, L.sl["prev_action"]] = self.prev_action[:, i]
+            o[:, L.sl["prev_action"]] = prev[:, i]
             o[:, L.sl["world_zaxis"]] = xmat[:, 2]
             o[:, L.present] = 1.0
             if self.ghosts is not None:  # a task with fewer defenders: theirs are zeros, presence 0
-                for k, cols in enumerate(L.slot):
-                    o[np.ix_(self.defenders <= k, cols)] = 0.0
+                for need, cols in L.slot:
+                    o[np.ix_(self.defenders < need, cols)] = 0.0
             for name, feature in L.landmarks:
                 d = len(feature)  # legacy_base.add_egocentric_vector: (feature - origin) @ xmat
                 delta = feature[None] - root_pos[:, :d]
                 o[:, L.sl[name]] = np.einsum("nj,njk->nk", delta, xmat[:, :d, :d])
         if self.cfg.history_obs:
-            layout.fill_history(obs, self.touched, self.steps, self.cfg.max_steps)
+            fill = layout.fill_away_history if away else layout.fill_history
+            fill(obs, self.touched, self.steps, self.cfg.max_steps)
         return obs
 
     # --- checkpointing ---------------------------------------------------------

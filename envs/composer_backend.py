@@ -30,6 +30,22 @@ def _observation(obs_dict: dict, cfg: EnvConfig, defenders: int) -> np.ndarray:
     return np.concatenate(parts)
 
 
+def _away_observation(obs_dict: dict, cfg: EnvConfig, defenders: int) -> np.ndarray:
+    """One learned defender's vector (envs/layout.py, away_pieces) from its TimeStep
+    observables (dm_control mirrors the landmarks for the away team); the teammate absent with one defender."""
+    parts = []
+    for name, size in layout.away_pieces(cfg.history_obs):
+        if name == "teammate_0_present":
+            parts.append(np.array([1.0 if defenders > 1 else 0.0]))
+        elif name.startswith("teammate_0_") and defenders < 2:
+            parts.append(np.zeros(size))
+        elif name in obs_dict:
+            parts.append(np.asarray(obs_dict[name], np.float64).reshape(-1))
+        else:  # a history piece (filled by the scenario)
+            parts.append(np.zeros(size))
+    return np.concatenate(parts)
+
+
 class ComposerScenario:
     """One scenario on composer, with the episode bookkeeping of envs.events. `tasks`: the
     scenarios its episodes may play (cfg is the compiled one); reset(k) starts one of task k."""
@@ -67,6 +83,15 @@ class ComposerScenario:
             layout.fill_history(obs[None], self.touched[None], np.array([self.steps]), self.cfg.max_steps)
         return obs
 
+    def observe_away(self) -> np.ndarray:
+        """(defenders, D'): the learned defenders' observations now (players 2.. of the TimeStep)."""
+        defenders = self.tasks[self.task_index].defenders
+        obs = np.stack([_away_observation(self._ts.observation[2 + k], self.cfg, defenders)
+                        for k in range(self.cfg.defenders)])
+        if self.cfg.history_obs:
+            layout.fill_away_history(obs[None], self.touched[None], np.array([self.steps]), self.cfg.max_steps)
+        return obs
+
     def scene(self) -> Scene:
         """The defenders' view of the physics now, as the batch backend builds it (n = 1)."""
         ph, task = self.physics, self.task
@@ -80,12 +105,13 @@ class ComposerScenario:
                                  np.array([vel], float).reshape(1, -1, 2), np.array([steer]).reshape(1, -1),
                                  np.stack([ph.bind(w.root_body).xpos[:2] for w in task.attackers])[None], self.own_goal)
 
-    def step_events(self, actions: np.ndarray):
+    def step_events(self, actions: np.ndarray, away: np.ndarray = None):
         """actions (2, 3) in [-1, 1] -> obs (2, D) at the step's end, before any reset, and
-        the step's Events (arrays over N = 1)."""
+        the step's Events (arrays over N = 1). away (defenders, 3): learned defenders' actions."""
         defenders = self._idle
         if self.team.moves:
-            defenders = list(self.team.act(self.scene(), np.array([self.task_index]))[0])
+            defenders = list(self.team.act(self.scene(), np.array([self.task_index]),
+                                           None if away is None else np.asarray(away)[None])[0])
         self._ts = self.env.step(list(np.clip(actions, -1.0, 1.0)) + defenders)
         self.steps += 1
         scorer = self.task.arena.detected_goal()
@@ -113,26 +139,39 @@ class ComposerVecEnv:
         self.envs = [ComposerScenario(cfg, int(s), tasks) for s in seeds]
         self.obs_dim = layout.obs_dim(cfg.max_defenders, cfg.history_obs)
         self.draw_tasks = lambda ids: np.zeros(len(ids), int)  # the caller's sampler replaces it
+        self.learned = self.envs[0].team.learned
+        self.away_obs = self.away_final_obs = None  # as BatchVecEnv's
 
     def reset(self) -> np.ndarray:
         tasks = self.draw_tasks(np.arange(self.num_envs))
-        return np.stack([e.reset(int(t)) for e, t in zip(self.envs, tasks)])
+        obs = np.stack([e.reset(int(t)) for e, t in zip(self.envs, tasks)])
+        if self.learned:
+            self.away_obs = np.stack([e.observe_away() for e in self.envs])
+        return obs
 
     def stagger(self, steps: np.ndarray) -> np.ndarray:
         """As BatchVecEnv.stagger."""
         for e, k in zip(self.envs, steps):
             e.steps = int(k)
+        if self.learned:
+            self.away_obs = np.stack([e.observe_away() for e in self.envs])
         return np.stack([e.observe() for e in self.envs])
 
-    def step(self, actions: np.ndarray):
-        """actions (N, 2, 3) -> obs (N, 2, D), Events over N, final_obs (N, 2, D)."""
-        obs, evs = zip(*(e.step_events(a) for e, a in zip(self.envs, actions)))
+    def step(self, actions: np.ndarray, away: np.ndarray = None):
+        """actions (N, 2, 3) -> obs (N, 2, D), Events over N, final_obs (N, 2, D); away as BatchVecEnv's."""
+        obs, evs = zip(*(e.step_events(a, None if away is None else away[i])
+                         for i, (e, a) in enumerate(zip(self.envs, actions))))
         events = Events(**{f.name: np.concatenate([getattr(ev, f.name) for ev in evs]) for f in fields(Events)})
         final_obs = np.stack(obs)
         obs = final_obs.copy()
+        if self.learned:
+            self.away_final_obs = np.stack([e.observe_away() for e in self.envs])
+            self.away_obs = self.away_final_obs.copy()
         done = np.flatnonzero(events.done)
         for i, task in zip(done, self.draw_tasks(done)):
             obs[i] = self.envs[i].reset(int(task))
+            if self.learned:
+                self.away_obs[i] = self.envs[i].observe_away()
         return obs, events, final_obs
 
     def close(self) -> None:

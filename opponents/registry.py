@@ -26,15 +26,16 @@ class Opponent:
     doc: str
     options: Dict[str, Tuple[Any, Tuple[float, float]]] = field(default_factory=dict)
     moves: bool = True  # false: zero actions, so the backends skip it (still)
+    learned: bool = False  # true: a second learner plays it (learn); fn is never called
 
 
 OPPONENTS: Dict[str, Opponent] = {}
 
 
-def opponent(name: str, doc: str, moves: bool = True, **options):
+def opponent(name: str, doc: str, moves: bool = True, learned: bool = False, **options):
     """Register fn(scene, k, **options) as opponent `name`; options: key=(default, (low, high))."""
     def register(fn):
-        OPPONENTS[name] = Opponent(name, fn, doc, {**COMMON, **options}, moves)
+        OPPONENTS[name] = Opponent(name, fn, doc, {**COMMON, **options}, moves, learned)
         return fn
     return register
 
@@ -51,7 +52,11 @@ class Slot:
 
     @property
     def moves(self) -> bool:
-        return OPPONENTS[self.name].moves and self.opts["speed"] > 0
+        return OPPONENTS[self.name].learned or (OPPONENTS[self.name].moves and self.opts["speed"] > 0)
+
+    @property
+    def learned(self) -> bool:
+        return OPPONENTS[self.name].learned
 
 
 def _number(value) -> bool:
@@ -104,6 +109,8 @@ def label(slots: Tuple[Slot, ...]) -> str:
     """A short name for a set of defenders, e.g. 'keeper+chase@1' or 'still'."""
     if not slots or not any(s.moves for s in slots):
         return "still"
+    if all(s.learned for s in slots):
+        return "learn"
     speeds = {s.opts["speed"] for s in slots}
     names = slots[0].name if len({s.name for s in slots}) == 1 else "+".join(s.name for s in slots)
     return f"{names}@{speeds.pop():g}" if len(speeds) == 1 else "+".join(f"{s.name}@{s.opts['speed']:g}" for s in slots)

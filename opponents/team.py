@@ -16,14 +16,16 @@ class Team:
         self.defenders = defenders
         self.slots = [resolve(t.opponents, t.opponent_speed, t.defenders, t.max_defenders) for t in tasks]
         self.moves = any(s.moves for slots in self.slots for s in slots)
+        self.learned = any(OPPONENTS[s.name].learned for slots in self.slots for s in slots)
         self.noisy = [any(s.opts["noise"] > 0 for s in slots) for slots in self.slots]
         self.reseed(seeds)
 
     def reseed(self, seeds) -> None:
         self.rngs = [np.random.default_rng([int(s), NOISE_STREAM]) for s in seeds]
 
-    def act(self, scene, task: np.ndarray) -> np.ndarray:
-        """(n, defenders, 3) actions for scene (n environments) where environment i plays task[i]."""
+    def act(self, scene, task: np.ndarray, away: np.ndarray = None) -> np.ndarray:
+        """(n, defenders, 3) actions for scene (n environments) where environment i plays task[i];
+        a learned slot (opponent `learn`) plays its column of away (n, defenders, 3)."""
         n = len(task)
         out = np.zeros((n, self.defenders, 3))
         for k in np.unique(task):
@@ -31,6 +33,11 @@ class Team:
             sub = scene if len(rows) == n else scene.take(rows)
             for d, slot in enumerate(self.slots[k]):
                 if not slot.moves:
+                    continue
+                if OPPONENTS[slot.name].learned:
+                    if away is None:
+                        raise ValueError(f"defender {d} is learned (opponent 'learn'): step() needs its actions")
+                    out[rows, d] = away[rows, d]
                     continue
                 opts = slot.opts
                 speed, noise = opts.pop("speed"), opts.pop("noise")

@@ -97,6 +97,11 @@ class TaskRewards:
             out[np.ix_(rows, self.cols[k])] = self.rewards[k](events)[rows]
         return out
 
+    def extrinsic(self, per_term: np.ndarray) -> np.ndarray:
+        """(N,) each step's extrinsic reward (the task's terms, no shaping) from per_term (N, terms)."""
+        mask = np.array([TERMS[n].kind == "extrinsic" for n in self.names], bool)
+        return per_term[:, mask].sum(1)
+
     def split(self, per_term: np.ndarray, task: int = 0):
         """(extrinsic, shaping) of one episode's per-term sums, by its task's terms."""
         return self.rewards[task].split(per_term[self.cols[task]])

@@ -1,0 +1,161 @@
+"""opponent=learn: the defenders as a second learner, from observations of their own (mirrored:
+the away team attacks -x), paid minus the attackers' extrinsic reward, on a declared schedule."""
+import csv
+
+import numpy as np
+import pytest
+
+from envs import layout
+from envs.batch_backend import BatchVecEnv
+from envs.composer_backend import ComposerVecEnv
+from curriculum.away import AwayTeam, OpponentConfig
+from rewards import Reward, RewardConfig, TaskRewards
+from tests.cli import ROOT, kill_when, run
+from tests.scripted import FORWARD
+from tests.test_batch_parity import busy_env3
+
+SELFPLAY = ["env=env4", "opponent=learn", "agent=ppo", "agent.rollout_steps=6", "agent.epochs=2", "agent.minibatches=2",
+            "curriculum=single", "curriculum.stages.train.episodes=24", "env.time_limit=1.0", "sim.num_envs=4",
+            "eval.every=8", "eval.episodes=2", "checkpoint_every=4", "progress=false"]
+
+
+def rows(path):
+    with open(path) as f:
+        return [{k: v for k, v in r.items() if k != "wall_seconds"} for r in csv.DictReader(f)]
+
+
+@pytest.mark.parametrize("defenders", [1, 2])
+def test_the_defenders_observations_match_on_both_backends_across_resets(defenders):
+    cfg = busy_env3(defenders, opponents="learn")
+    c, b = ComposerVecEnv(cfg, 2, 3), BatchVecEnv(cfg, 2, 3, nthread=1)
+    b.reset(), c.reset()
+    np.testing.assert_allclose(b.away_obs, c.away_obs, atol=1e-9)
+    rng, dones = np.random.default_rng(defenders), 0
+    for t in range(120):
+        a, away = rng.uniform(-1, 1, (2, 2, 3)), rng.uniform(-1, 1, (2, defenders, 3))
+        oc, ec, _ = c.step(a, away)
+        ob, eb, _ = b.step(a, away)
+        np.testing.assert_allclose(ob, oc, atol=1e-7, err_msg=f"attackers, step {t}")
+        np.testing.assert_allclose(b.away_final_obs, c.away_final_obs, atol=1e-7, err_msg=f"defenders' final, step {t}")
+        np.testing.assert_allclose(b.away_obs, c.away_obs, atol=1e-7, err_msg=f"defenders, step {t}")
+        dones += int(ec.done.sum())
+    assert dones >= 4 and b.away_obs.shape == (2, defenders, layout.obs_dim(0, True, away=True))
+
+
+def test_the_defenders_view_is_mirrored_and_their_pieces_are_where_the_layout_says():
+    cfg = busy_env3(2, opponents="learn")
+    env = BatchVecEnv(cfg, 1, 0, nthread=1)
+    env.reset()
+    sl, obs = layout.slices(0, True, away=True), env.away_obs[0]
+    mid = (env.away_goal[0] + env.away_goal[1]) / 2  # the away goal's centre, by hand from its box
+    for k in range(2):  # each defender faces -x (heading about pi): its own goal, the away goal at +x, is behind it
+        root, xmat = env.xpos[0, env.def_root[k]], env.xmat[0, env.def_root[k]].reshape(3, 3)
+        own = obs[k, sl["team_goal_mid"]]
+        np.testing.assert_allclose(own, (mid - root) @ xmat, atol=1e-6)
+        assert own[0] < 0 < obs[k, sl["opponent_goal_mid"]][0]
+        # the attackers are its opponents, the other defender its teammate (present)
+        for a in range(2):
+            rel = (env.xpos[0, env.L.root[a]] - root) @ xmat
+            np.testing.assert_allclose(obs[k, sl[f"opponent_{a}_ego_position"]], rel, atol=1e-6)
+        other = env.xpos[0, env.def_root[1 - k]]
+        np.testing.assert_allclose(obs[k, sl["teammate_0_ego_position"]], (other - root) @ xmat, atol=1e-6)
+        assert obs[k, sl["teammate_0_present"]][0] == 1.0 and obs[k, sl["time_left"]][0] == 1.0
+    att = env._observe()[0]  # and the attackers, facing +x, have their own goal behind them
+    assert att[0, layout.slices(2)["team_goal_mid"]][0] < 0 < att[0, layout.slices(2)["opponent_goal_mid"]][0]
+    # one defender: no teammate, its slot zeros with presence 0
+    alone = BatchVecEnv(busy_env3(1, opponents="learn"), 1, 0, nthread=1)
+    alone.reset()
+    mate = alone.away_obs[0, 0, np.r_[sl["teammate_0_present"], sl["teammate_0_ego_position"], sl["teammate_0_ego_linear_velocity"]]]
+    assert not mate.any()
+
+
+def test_zero_sum_the_defenders_returns_are_minus_the_attackers_extrinsic_returns_with_a_goal():
+    cfg = busy_env3(2, opponents="learn", success="goal")
+    env = BatchVecEnv(cfg, 2, 5, nthread=1)
+    reward = TaskRewards([Reward(RewardConfig(name="t", terms={"goal": {"weight": 10.0},
+                                                               "first_touch": {"weight": 1.0}}))])
+    env.reset()
+    ext, away, goals = np.zeros(2), np.zeros(2), 0
+    for _ in range(250):
+        _, ev, _ = env.step(np.tile(np.array(FORWARD), (2, 2, 1)), np.zeros((2, 2, 3)))
+        per_term = reward(ev)
+        ext += reward.extrinsic(per_term)
+        away += AwayTeam.reward(reward.extrinsic(per_term))
+        goals += int(ev.goal.sum())
+        assert (AwayTeam.reward(reward.extrinsic(per_term))[ev.goal] == -10.0).all()
+    assert goals > 0 and np.allclose(away, -ext) and (away < 0).any()
+    # a whole run: every episode's row pays the defenders minus the attackers' extrinsic return
+    out = ROOT / "runs" / "test_selfplay_zero_sum"
+    res = run([*SELFPLAY, f"hydra.run.dir={out}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    metrics = rows(out / "metrics.csv")
+    assert len(metrics) == 24 and {r["opponent"] for r in metrics} == {"learn"}
+    assert all(float(r["away_return"]) == -float(r["extrinsic"]) for r in metrics)
+    assert len(rows(out / "away_updates.csv")) >= 2 and len(rows(out / "updates.csv")) >= 2
+
+
+def test_alternate_only_the_learning_team_updates_and_it_swaps_every_team_change_episodes(tmp_path):
+    out = tmp_path / "alt"
+    res = run([*SELFPLAY, "opponent.schedule=alternate", "opponent.team_change=8",
+               "curriculum.stages.train.episodes=32", f"hydra.run.dir={out}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    window = lambda episode: (int(episode) - 1) // 8  # episodes 1-8: attackers, 9-16: defenders, ...
+    att, away = rows(out / "updates.csv"), rows(out / "away_updates.csv")
+    assert att and away
+    # an update's row counts the episodes ended by then: its step lies in its team's window (or
+    # at the swap, the episode that ended it)
+    assert all(window(r["episode"]) % 2 == 0 or int(r["episode"]) % 8 == 0 for r in att), att
+    assert all(window(r["episode"]) % 2 == 1 or int(r["episode"]) % 8 == 0 for r in away), away
+    assert "the defenders learn, the others play frozen" in res.stderr
+    assert "the attackers learn, the others play frozen" in res.stderr
+
+
+def test_alternate_changes_only_the_learning_teams_parameters():
+    """In-process: over steps while the attackers learn, the defenders' weights stay as they were."""
+    cfg = OpponentConfig(schedule="alternate", team_change=2)
+    team = AwayTeam(cfg, {"name": "ppo", "rollout_steps": 4, "epochs": 1, "minibatches": 1}, 2, 2, True, 0, 1)
+    before = [p.detach().clone() for p in team.agent.parameters()]
+    assert team.learns("attackers") and not team.learns("defenders")
+    obs = np.random.default_rng(0).standard_normal((2, 2, layout.obs_dim(0, True, away=True)))
+    ev = type("Ev", (), {"terminated": np.zeros(2, bool), "timeout": np.zeros(2, bool)})
+    for _ in range(8):
+        a = team.act(obs)
+        assert team.step(obs, a, np.ones(2), ev, obs) is None  # frozen: no transition taken
+    assert all(np.array_equal(p.detach(), q) for p, q in zip(team.agent.parameters(), before))
+    assert team.episodes_done(1) is None and team.episodes_done(1) == "defenders" and team.learns("defenders")
+    team.agent.start_stage(2, 10, reset_optimizer=False)
+    stats = [team.step(obs, team.act(obs), np.ones(2), ev, obs) for _ in range(4)]
+    assert any(s is not None for s in stats)  # now it learns, and its weights move
+    assert not all(np.array_equal(p.detach(), q) for p, q in zip(team.agent.parameters(), before))
+
+
+def test_kill_9_during_self_play_resumes_row_for_row(tmp_path):
+    import os
+    import subprocess
+    import sys
+    ref, out = tmp_path / "ref", tmp_path / "killed"
+    res = run([*SELFPLAY, f"hydra.run.dir={ref}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    proc = subprocess.Popen([sys.executable, "run.py", *SELFPLAY, f"hydra.run.dir={out}"], cwd=ROOT,
+                            env={**os.environ, "MUJOCO_GL": "disable"}, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    kill_when(proc, out / "checkpoints" / "last.pt", lambda st: st["mid_stage"] and st["progress"]["episodes"] >= 10)
+    assert not (out / "summary.json").exists()
+    res = run([f"resume={out}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    for name in ("metrics.csv", "eval.csv", "updates.csv", "away_updates.csv"):
+        assert rows(out / name) == rows(ref / name), name
+
+
+@pytest.mark.parametrize("override,needle", [
+    (["opponent.schedule=sometimes"], "opponent.schedule='sometimes': allowed simultaneous, alternate"),
+    (["opponent.team_change=0"], "opponent.team_change=0: must be a whole number of episodes >= 1"),
+    (["opponent.reward=shaped"], "opponent.reward='shaped': allowed zero_sum"),
+    (["+opponent.agent.bogus=1"], "opponent.agent.bogus: not an option of agent 'ppo'"),
+    (["+opponent.agent.name=sac"], "opponent.agent.name='sac': allowed"),
+    (["env.opponents=[learn,chase]"], "has learned and scripted defenders"),
+])
+def test_bad_self_play_options_are_one_line_and_exit_2(override, needle, tmp_path):
+    res = run([*SELFPLAY, *override, f"hydra.run.dir={tmp_path / 'bad'}"])
+    assert res.returncode == 2, res.stderr[-1500:]
+    assert needle in res.stderr and len([line for line in res.stderr.splitlines() if line.strip()]) == 1, res.stderr
+    assert not (tmp_path / "bad" / "metrics.csv").exists()
