@@ -24,7 +24,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _child(req: dict) -> None:
-    """In the forked child: become `python <argv...>` in req's cwd and environment, then exit."""
+    """In the forked child: become `python <argv...>` (a script, -m module or -c code) in req's cwd
+    and environment, then exit."""
     import atexit
     import runpy
     import threading
@@ -37,7 +38,10 @@ def _child(req: dict) -> None:
         for fd, path, mode in ((0, os.devnull, os.O_RDONLY), (1, req["stdout"], os.O_WRONLY), (2, req["stderr"], os.O_WRONLY)):
             os.dup2(os.open(path, mode), fd)
         argv = req["argv"]
-        if argv[0] == "-m":
+        if argv[0] == "-c":
+            sys.argv, sys.path[0] = ["-c", *argv[2:]], ""
+            exec(compile(argv[1], "<string>", "exec"), {"__name__": "__main__", "__builtins__": __builtins__})
+        elif argv[0] == "-m":
             sys.argv, sys.path[0] = [argv[1], *argv[2:]], os.getcwd()
             runpy.run_module(argv[1], run_name="__main__", alter_sys=True)
         else:
@@ -70,6 +74,8 @@ def serve() -> None:
     import optuna  # noqa: F401
     import hydra  # noqa: F401
     from dm_control.locomotion import soccer  # noqa: F401
+    import matplotlib  # noqa: F401  (compare.py's plots, with the Agg backend it selects itself)
+    import scipy.stats  # noqa: F401
     out = sys.stdout
     for line in sys.stdin:
         req = json.loads(line)
@@ -108,9 +114,11 @@ class Server:
         return subprocess.CompletedProcess([sys.executable, *argv], code, text["stdout"], text["stderr"])
 
 
-def run(argv, cwd=ROOT, env=None, timeout=600) -> subprocess.CompletedProcess:
+def run(argv, cwd=ROOT, env=None, timeout=600, capture_output=True, text=True) -> subprocess.CompletedProcess:
     """`python <argv...>` in cwd with env (default: this environment): as subprocess.run with
-    capture_output and text, forked from the server when MUJOCO_GL is disable."""
+    capture_output and text (always: the keywords are there so a call reads like one), forked
+    from the server when MUJOCO_GL is disable."""
+    assert capture_output and text
     env = dict(os.environ if env is None else env)
     if env.get("MUJOCO_GL", "disable") != "disable":
         return subprocess.run([sys.executable, *argv], cwd=cwd, env=env, capture_output=True, text=True,

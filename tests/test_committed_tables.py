@@ -9,6 +9,7 @@ import sys
 
 import pytest
 
+from tests import forkserver
 from tests.cli import ROOT
 
 REPORT = ROOT / "docs" / "results" / "README.md"
@@ -50,7 +51,7 @@ def test_a_committed_table_reproduces_number_for_number(cmd, out, tmp_path):
     args = [a for a in args if a][1:]
     k = args.index("--out")
     args[k + 1] = str(tmp_path / "cmp")
-    res = subprocess.run([sys.executable, *args, "--no-plots"], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    res = forkserver.run([*args, "--no-plots"], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-2000:]
     old = list(csv.DictReader(open(ROOT / out / "results.csv")))
     new = list(csv.DictReader(open(tmp_path / "cmp" / "results.csv")))

@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 
+from tests import forkserver
 from tests.cli import ROOT, kill_when, run
 
 
@@ -178,7 +179,7 @@ def test_kill_9_mid_stage_with_an_adaptive_sampler_resumes_row_for_row(name, tmp
     from results.publish import publish
     publish(tmp_path, tmp_path / "published")
     assert (tmp_path / "published" / "ref" / "curriculum.csv.gz").exists()
-    res = subprocess.run([sys.executable, "compare.py", str(tmp_path / "published" / "ref"), "--bootstrap", "50",
+    res = forkserver.run(["compare.py", str(tmp_path / "published" / "ref"), "--bootstrap", "50",
                           "--out", str(tmp_path / "cmp")], cwd=ROOT, capture_output=True, text=True)
     assert res.returncode == 0, res.stderr[-2000:]
     assert (tmp_path / "cmp" / "curriculum_weights.png").exists()
@@ -317,7 +318,7 @@ print([p.add(True) for _ in range(3)])
 
 
 def test_a_new_promotion_rule_is_one_registered_class_whose_option_becomes_a_stage_key():
-    res = subprocess.run([sys.executable, "-c", NEW_RULE], cwd=ROOT, capture_output=True, text=True)
+    res = forkserver.run(["-c", NEW_RULE], cwd=ROOT, capture_output=True, text=True)
     assert res.returncode == 0, res.stderr[-2000:]
     assert res.stdout.strip() == "[None, None, 'patience']"
 

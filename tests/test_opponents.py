@@ -11,6 +11,7 @@ import pytest
 from envs.batch_backend import BatchVecEnv
 from envs.config import EnvConfig, Region, StartConfig
 from opponents import OPPONENTS, Scene, Team
+from tests import forkserver
 from tests.cli import ROOT, kill_when, run
 from tests.test_batch_parity import busy_env3, compare
 from tests.test_run import rows, without_wall
@@ -158,7 +159,7 @@ def test_a_stage_change_from_still_to_moving_and_a_task_per_opponent_resume_afte
     assert without_wall(rows(out / "metrics.csv")) == without_wall(table)
     assert rows(out / "eval.csv") == evals
     # compare.py: final success per member and their mean
-    res = subprocess.run([sys.executable, "compare.py", str(ref), "--bootstrap", "50", "--out", str(tmp_path / "cmp")],
+    res = forkserver.run(["compare.py", str(ref), "--bootstrap", "50", "--out", str(tmp_path / "cmp")],
                          cwd=ROOT, capture_output=True, text=True)
     assert res.returncode == 0, res.stderr[-2000:]
     text = (tmp_path / "cmp" / "results.md").read_text()

@@ -6,11 +6,12 @@ import sys
 
 import pytest
 
+from tests import forkserver
 from tests.cli import ROOT, TINY_SINGLE, run
 
 
 def probe(*args):
-    return subprocess.run([sys.executable, "-m", "results.probe", *map(str, args)], cwd=ROOT,
+    return forkserver.run(["-m", "results.probe", *map(str, args)], cwd=ROOT,
                           capture_output=True, text=True, timeout=600)
 
 

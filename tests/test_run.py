@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from tests import forkserver
 from tests.cli import ROOT, kill_when, run
 
 TINY = ["env.time_limit=1.0", "sim.num_envs=4", "eval.every=8", "eval.episodes=2", "checkpoint_every=4",
@@ -284,7 +285,7 @@ def test_a_published_run_reruns_from_its_own_config_row_for_row(tmp_path):
     src = tmp_path / "runs" / "tiny"
     assert run(TINY_SINGLE + ["seed=2", f"hydra.run.dir={src}"]).returncode == 0
     pub = tmp_path / "published"
-    assert subprocess.run([sys.executable, "-m", "results.publish", str(tmp_path / "runs"), str(pub)], cwd=ROOT,
+    assert forkserver.run(["-m", "results.publish", str(tmp_path / "runs"), str(pub)], cwd=ROOT,
                           capture_output=True).returncode == 0
     # today's defaults would differ; the rerun reads the run's own config, for 5 of its 8 episodes
     again = tmp_path / "again"

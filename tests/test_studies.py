@@ -16,6 +16,7 @@ import pytest
 
 from curriculum.checkpoint import from_bytes, read as read_checkpoint
 from results.checkpoint_store import Store
+from tests import forkserver
 from tests.cli import ROOT, doc_lines, kill_when, run
 from tests.test_committed_tables import COMPARISONS
 
@@ -184,12 +185,12 @@ def test_a_study_published_resumable_mid_job_restores_elsewhere_and_continues_ro
     killed = sweep / done.name.replace("seed=0", "seed=1")
     kill_when(proc, killed / "checkpoints" / "last.pt", lambda st: st["mid_stage"] and st["progress"]["episodes"] >= 4)
     assert not (killed / "summary.json").exists(), "the job ended before it could be killed"
-    res = subprocess.run([sys.executable, "-m", "results.publish", str(sweep), str(pub), "--resumable"], cwd=ROOT,
+    res = forkserver.run(["-m", "results.publish", str(sweep), str(pub), "--resumable"], cwd=ROOT,
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr[-2000:]
     assert not list(pub.rglob("*.pt"))  # nothing for main's history: the checkpoint is in the store's ref
     assert stored(tmp_path) == [f"published/{killed.name}/checkpoints/last.pt"]  # only the unfinished one
-    res = subprocess.run([sys.executable, "-m", "results.restore", str(pub), str(again)], cwd=ROOT,
+    res = forkserver.run(["-m", "results.restore", str(pub), str(again)], cwd=ROOT,
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr[-2000:]
     assert "restored 2 runs" in res.stdout and "1 to resume" in res.stdout
@@ -206,12 +207,12 @@ def test_a_study_published_resumable_mid_job_restores_elsewhere_and_continues_ro
     for name in ("metrics.csv", "eval.csv", "updates.csv"):
         assert rows(again / killed.name / name) == rows(ref / killed.name / name), name
     # restoring again leaves the continued runs alone
-    res = subprocess.run([sys.executable, "-m", "results.restore", str(pub), str(again)], cwd=ROOT,
+    res = forkserver.run(["-m", "results.restore", str(pub), str(again)], cwd=ROOT,
                          capture_output=True, text=True)
     assert res.returncode == 0 and "restored 0 runs" in res.stdout and "2 already there" in res.stdout
     assert len(rows(again / killed.name / "metrics.csv")) == 12
     # and publishing the finished study drops the checkpoint it no longer needs
-    res = subprocess.run([sys.executable, "-m", "results.publish", str(again), str(pub), "--resumable"], cwd=ROOT,
+    res = forkserver.run(["-m", "results.publish", str(again), str(pub), "--resumable"], cwd=ROOT,
                          capture_output=True, text=True)
     assert res.returncode == 0 and not list(pub.rglob("*.pt")) and not list(pub.rglob("checkpoints"))
     assert stored(tmp_path) == []
@@ -359,7 +360,7 @@ def test_published_results_compare_exactly_like_the_run_directories(tmp_path):
     assert not list(pub.rglob("*.pt")) and list(pub.rglob("metrics.csv.gz"))
     tables = []
     for d in (sweep, pub):
-        res = subprocess.run([sys.executable, "compare.py", str(d), "--baseline", "reward=sparse",
+        res = forkserver.run(["compare.py", str(d), "--baseline", "reward=sparse",
                               "--out", str(tmp_path / f"cmp_{d.name}")], cwd=ROOT, capture_output=True, text=True)
         assert res.returncode == 0, res.stderr[-2000:]
         tables.append((tmp_path / f"cmp_{d.name}" / "results.csv").read_text())
@@ -381,7 +382,7 @@ def uncompared_studies():
 def test_compare_reads_the_committed_paper_results_as_they_are(study, tmp_path):
     # studies that compare (or search) decision rates compare different tasks on purpose
     mixed = ["--mixed-tasks"] if study in ("decision_rate", "search_ppo") else []
-    res = subprocess.run([sys.executable, "compare.py", str(ROOT / "docs" / "results" / study), "--no-plots", *mixed,
+    res = forkserver.run(["compare.py", str(ROOT / "docs" / "results" / study), "--no-plots", *mixed,
                           "--out", str(tmp_path / study)], cwd=ROOT, capture_output=True, text=True)
     assert res.returncode == 0, res.stderr[-2000:]
     rows_ = list(csv.DictReader(open(tmp_path / study / "results.csv")))
@@ -413,7 +414,7 @@ def test_compare_at_final_stage_episodes_picks_each_runs_evaluation_by_hand(tmp_
         want["three_stage" if "three_stage" in ev.parent.name else "none"].append(at4)
     assert len(want["none"]) == len(want["three_stage"]) == 2
     out = tmp_path / "cmp"
-    res = subprocess.run([sys.executable, "compare.py", str(sweep), "--no-plots", "--at-final-stage", "4",
+    res = forkserver.run(["compare.py", str(sweep), "--no-plots", "--at-final-stage", "4",
                           "--baseline", "curriculum=none", "--out", str(out)], cwd=ROOT, capture_output=True, text=True)
     assert res.returncode == 0, res.stderr[-2000:]
     with open(out / "results.csv") as f:
@@ -427,7 +428,7 @@ def test_compare_at_final_stage_episodes_picks_each_runs_evaluation_by_hand(tmp_
     assert float(got["curriculum=three_stage"]["diff_at_final_stage"]) == pytest.approx(diff)
     assert "success at final-stage 4" in res.stdout
     # beyond the curriculum's 4 final-stage episodes: one message, no table
-    res = subprocess.run([sys.executable, "compare.py", str(sweep), "--no-plots", "--at-final-stage", "6",
+    res = forkserver.run(["compare.py", str(sweep), "--no-plots", "--at-final-stage", "6",
                           "--baseline", "curriculum=none", "--out", str(tmp_path / "cmp6")],
                          cwd=ROOT, capture_output=True, text=True)
     assert res.returncode == 2 and "fewer final-stage episodes" in res.stderr
@@ -435,14 +436,14 @@ def test_compare_at_final_stage_episodes_picks_each_runs_evaluation_by_hand(tmp_
 
 def test_a_baseline_named_by_comma_separated_pairs_needs_no_quotes(tmp_path):
     study = ROOT / "docs" / "results" / "decision_rate"
-    ok = subprocess.run([sys.executable, "compare.py", str(study), "--mixed-tasks", "--no-plots", "--baseline",
+    ok = forkserver.run(["compare.py", str(study), "--mixed-tasks", "--no-plots", "--baseline",
                          "agent=ppo,env.control_timestep=0.1", "--out", str(tmp_path / "a")],
                         cwd=ROOT, capture_output=True, text=True)
     assert ok.returncode == 0, ok.stderr[-1500:]
     rows_ = list(csv.DictReader(open(tmp_path / "a" / "results.csv")))
     base = [r for r in rows_ if not r.get("diff_final")]
     assert len(base) == 1 and "agent=ppo" in base[0]["condition"] and "control_timestep=0.1" in base[0]["condition"]
-    bad = subprocess.run([sys.executable, "compare.py", str(study), "--mixed-tasks", "--no-plots", "--baseline",
+    bad = forkserver.run(["compare.py", str(study), "--mixed-tasks", "--no-plots", "--baseline",
                           "agent=sac", "--out", str(tmp_path / "b")], cwd=ROOT, capture_output=True, text=True)
     assert bad.returncode == 2 and "agent=sac" in bad.stderr and "agent=reinforce" in bad.stderr
     assert len(bad.stderr.strip().splitlines()) == 1
@@ -506,7 +507,7 @@ def test_the_readme_study_loop_runs_publishes_compares_and_skips_finished_jobs_w
         if p.name not in ("runs", "docs", ".git", ".venv") and not p.name.startswith("."):
             (tmp_path / p.name).symlink_to(p)
     env = {**os.environ, "MUJOCO_GL": "disable"}
-    go = lambda args: subprocess.run([sys.executable, *args[1:]], cwd=tmp_path, env=env, capture_output=True,
+    go = lambda args: forkserver.run([*args[1:]], cwd=tmp_path, env=env, capture_output=True,
                                      text=True, timeout=900)
     res = go(loop[0])
     assert res.returncode == 0, res.stderr[-2000:]
