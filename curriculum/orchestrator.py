@@ -20,6 +20,7 @@ from tqdm import tqdm
 from agents import Transition, make_agent
 from agents.base import Agent
 from config_error import ConfigError
+from curriculum.away import AwayTeam
 from curriculum.evaluation import panel, play_episodes
 from curriculum.experiment import ExperimentConfig
 from curriculum.promotion import Promotion
@@ -34,7 +35,6 @@ from envs import layout, make_vec_env
 from envs.config import model_config
 from loggers import make_logger
 from opponents import label, resolve
-from curriculum.away import AwayTeam
 from rewards import Reward, RewardConfig, TaskRewards
 
 CURRICULUM_COLUMNS = ["row", "episode", "stage", "stage_name", "sampler", "rehearse"]  # + per task
@@ -264,9 +264,10 @@ class Orchestrator:
             st["sim_seconds"] += n * dt
             stats = None if not learns else self.agent.step(Transition(obs, actions, per_term.sum(1), ev.terminated,
                                                                        ev.timeout, final_obs))
+            away_stats = None
             if away is not None:
                 away_reward = away.reward(reward.extrinsic(per_term))
-                self._check(away.step(away_obs, away_actions, away_reward, ev, env.away_final_obs), away=True)
+                away_stats = away.step(away_obs, away_actions, away_reward, ev, env.away_final_obs)
                 away_acc += away_reward
                 away_obs = env.away_obs
             acc += per_term
@@ -295,6 +296,7 @@ class Orchestrator:
                 if promoted:
                     break
             self._check(stats)  # after the rows, so an update's row counts this step's episodes
+            self._check(away_stats, away=True)
             if away is not None:
                 self._swap(away.episodes_done(ended), n, self.stage_envs[si].max_steps)
             if promoted:

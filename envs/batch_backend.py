@@ -288,7 +288,7 @@ class BatchVecEnv:
 
     def _observe(self, away: bool = False) -> np.ndarray:
         """(N, 2, D) the attackers' observations; away: (N, defenders, D') the learned defenders'."""
-        L, n = (self.A, self.num_envs) if away else (self.L, self.num_envs)
+        L, n = (self.A if away else self.L), self.num_envs
         obs = np.zeros((n, len(L.root), self.away_dim if away else self.obs_dim))
         prev = self.ctrl[:, self.def_act].reshape(n, -1, 3) if away else self.prev_action
         for i in range(len(L.root)):
