@@ -10,9 +10,12 @@
 One agent per attacker ("attacker_0", "attacker_1"), observations the 77-number layout
 of envs/layout.py (float32), actions in [-1, 1]^3. Both receive the team reward of the
 chosen preset (conf/reward/). The defenders play the preset's `opponents` (env4: a keeper
-and a chaser; `opponents="chase"` overrides it), scripted from the physics, not agents here. An episode *terminates* on a goal, an own goal or (with
-ball_out=end) the ball leaving the field, and is *truncated* at the time limit. It runs
-on the composer backend (the reference), one environment.
+and a chaser; `opponents="chase"` overrides it), scripted from the physics. With
+`opponents="learn"` they are agents too ("defender_0", ...): each observes the 70-number away
+layout (envs/layout.py, away_pieces: mirrored, the other defender as its teammate) and receives
+the zero-sum reward, minus the attackers' extrinsic reward. An episode *terminates* on a goal,
+an own goal or (with ball_out=end) the ball leaving the field, and is *truncated* at the time
+limit. It runs on the composer backend (the reference), one environment.
 """
 from __future__ import annotations
 
@@ -69,12 +72,16 @@ class SoccerParallelEnv(ParallelEnv):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ConfigError(f"render_mode={render_mode!r}: allowed None, rgb_array")
         self.render_mode = render_mode
-        self.possible_agents = [f"attacker_{i}" for i in range(2)]
         self.agents = []
         self.scenario = ComposerScenario(self.cfg, 0)
+        self.learned = self.scenario.team.learned  # opponents="learn": the defenders are agents
+        self.defenders = [f"defender_{k}" for k in range(self.cfg.defenders)] if self.learned else []
+        self.possible_agents = [f"attacker_{i}" for i in range(2)] + self.defenders
 
     @functools.lru_cache(maxsize=None)
     def observation_space(self, agent):
+        if agent in self.defenders:
+            return spaces.Box(-np.inf, np.inf, (layout.obs_dim(0, self.cfg.history_obs, away=True),), np.float32)
         dim = layout.obs_dim(self.cfg.max_defenders, self.cfg.history_obs)
         return spaces.Box(-np.inf, np.inf, (dim,), np.float32)
 
@@ -83,7 +90,11 @@ class SoccerParallelEnv(ParallelEnv):
         return spaces.Box(-1.0, 1.0, (3,), np.float32)
 
     def _obs(self, obs: np.ndarray) -> dict:
-        return {a: obs[i].astype(np.float32) for i, a in enumerate(self.possible_agents)}
+        out = {f"attacker_{i}": obs[i].astype(np.float32) for i in range(2)}
+        if self.learned:
+            away = self.scenario.observe_away()
+            out.update({a: away[k].astype(np.float32) for k, a in enumerate(self.defenders)})
+        return out
 
     def reset(self, seed=None, options=None):
         if seed is not None:  # start positions come from the task's Generator, physics noise from composer's
@@ -95,12 +106,16 @@ class SoccerParallelEnv(ParallelEnv):
         return self._obs(obs), {a: {} for a in self.agents}
 
     def step(self, actions):
-        act = np.stack([np.asarray(actions.get(a, np.zeros(3)), np.float64) for a in self.possible_agents])
-        obs, ev = self.scenario.step_events(act)
-        reward = float(self.reward(ev).sum(1)[0])
+        act = lambda names: np.stack([np.asarray(actions.get(a, np.zeros(3)), np.float64) for a in names])
+        obs, ev = self.scenario.step_events(act([f"attacker_{i}" for i in range(2)]),
+                                            act(self.defenders) if self.learned else None)
+        per_term = self.reward(ev)
+        reward = float(per_term.sum(1)[0])
+        away = -float(self.reward.split(per_term)[0][0])  # zero-sum: minus the attackers' extrinsic reward
         info = {"success": bool(ev.success[0]), "touched": ev.touched[0].tolist(), "goal": bool(ev.goal[0])}
         agents = self.agents
-        out = (self._obs(obs), {a: reward for a in agents}, {a: bool(ev.terminated[0]) for a in agents},
+        out = (self._obs(obs), {a: away if a in self.defenders else reward for a in agents},
+               {a: bool(ev.terminated[0]) for a in agents},
                {a: bool(ev.timeout[0]) for a in agents}, {a: dict(info) for a in agents})
         if ev.done[0]:
             self.agents = []

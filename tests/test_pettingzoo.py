@@ -65,3 +65,33 @@ def test_scripted_defenders_play_inside_the_pettingzoo_env_and_its_api_and_seed_
         env.step({a: np.zeros(3) for a in env.agents})
     moved = np.linalg.norm(env.scenario.scene().defenders - start, axis=-1)
     assert (moved > 0.3).all(), moved  # both defenders moved while the attackers stood still
+
+
+def test_with_learned_defenders_all_four_players_are_agents_and_the_api_and_seed_tests_pass():
+    parallel_api_test(parallel_env(env="env4", opponents="learn", time_limit=1.0), num_cycles=60)
+    parallel_seed_test(lambda: parallel_env(env="env4", opponents="learn", time_limit=1.0), num_cycles=30)
+    env = parallel_env(env="env4", opponents="learn", time_limit=1.0)
+    obs, _ = env.reset(seed=0)
+    assert env.agents == ["attacker_0", "attacker_1", "defender_0", "defender_1"]
+    assert obs["defender_0"].shape == env.observation_space("defender_0").shape == (70,)
+    assert obs["attacker_0"].shape == (80,)
+    # the defenders move as their actions say (the attackers stand still)
+    start = env.scenario.scene().defenders.copy()
+    while env.agents:
+        _, rewards, _, _, _ = env.step({a: (np.array(FORWARD) if a.startswith("defender") else np.zeros(3))
+                                        for a in env.agents})
+        assert rewards["defender_0"] == rewards["defender_1"]  # one team, one reward
+    assert (np.linalg.norm(env.scenario.scene().defenders - start, axis=-1) > 0.3).all()
+
+
+def test_learned_defenders_are_paid_minus_the_attackers_extrinsic_reward_for_a_goal():
+    env = parallel_env(env="env1", reward="env1", opponents="learn", defenders=1, time_limit=5.0, start={
+        "attackers": fixed(4.6, 0.0), "second_attacker": fixed(-4.0, 3.0), "ball": fixed(6.0, 0.0),
+        "ball_at_attacker": False, "defenders": fixed(-4.0, -3.0)})
+    env.reset(seed=0)
+    attackers = defenders = 0.0
+    while env.agents:
+        _, rewards, term, _, infos = env.step({"attacker_0": np.array(FORWARD), "attacker_1": np.zeros(3),
+                                               "defender_0": np.zeros(3)})
+        attackers, defenders = attackers + rewards["attacker_0"], defenders + rewards["defender_0"]
+    assert infos["attacker_0"]["goal"] and attackers > 0 and defenders == -attackers
