@@ -67,14 +67,12 @@ class AwayTeam:
     def __init__(self, cfg: OpponentConfig, attacker_agent: Dict[str, Any], defenders: int, num_envs: int,
                  history: bool, seed: int, threads: int):
         self.cfg = cfg
-        self.defenders = defenders
         spec = layout.away_spec(history)
         self.agent = make_agent(away_agent_config(attacker_agent, cfg.agent), spec.dim, num_envs,
                                 num_attackers=defenders, seed=seed, obs_spec=spec)
         self.agent.update_threads = threads
         self.rng = np.random.default_rng([seed, 41])  # a frozen team's sampled actions
-        self.state = {"learning": "attackers" if cfg.schedule == "alternate" else "both", "since": 0,
-                      "changes": 0}
+        self.state = {"learning": "attackers" if cfg.schedule == "alternate" else "both", "since": 0}
 
     # --- the schedule -----------------------------------------------------------
     def learns(self, team: str) -> bool:
@@ -90,7 +88,6 @@ class AwayTeam:
         if self.state["since"] < self.cfg.team_change:
             return None
         self.state["since"] = 0
-        self.state["changes"] += 1
         self.state["learning"] = "defenders" if self.state["learning"] == "attackers" else "attackers"
         return self.state["learning"]
 

@@ -119,8 +119,9 @@ class Orchestrator:
         self.away = None if not any(self.learned) else AwayTeam(
             cfg.opponent, cfg.agent, max(self.learned), cfg.sim.num_envs, cfg.env.history_obs,
             seed=cfg.seed + 100_003, threads=cfg.sim.nthread)
-        self.labels = [[label(resolve(t.env.opponents, t.env.opponent_speed, t.env.defenders, t.env.max_defenders))
-                        for t in tasks] for tasks in self.stage_tasks]
+        self.labels = None if self.away is None else [  # metrics.csv's `opponent`, per stage and task
+            [label(resolve(t.env.opponents, t.env.opponent_speed, t.env.defenders, t.env.max_defenders))
+             for t in tasks] for tasks in self.stage_tasks]
         for name, stage in self.stages:
             sampler = stage_sampler(stage, f"curriculum.stages.{name}")[0]
             if SAMPLERS[sampler].uses_scores and type(self.agent).values is Agent.values:

@@ -16,7 +16,7 @@ class Team:
         self.defenders = defenders
         self.slots = [resolve(t.opponents, t.opponent_speed, t.defenders, t.max_defenders) for t in tasks]
         self.moves = any(s.moves for slots in self.slots for s in slots)
-        self.learned = any(OPPONENTS[s.name].learned for slots in self.slots for s in slots)
+        self.learned = any(s.learned for slots in self.slots for s in slots)
         self.noisy = [any(s.opts["noise"] > 0 for s in slots) for slots in self.slots]
         self.reseed(seeds)
 
@@ -34,7 +34,7 @@ class Team:
             for d, slot in enumerate(self.slots[k]):
                 if not slot.moves:
                     continue
-                if OPPONENTS[slot.name].learned:
+                if slot.learned:
                     if away is None:
                         raise ValueError(f"defender {d} is learned (opponent 'learn'): step() needs its actions")
                     out[rows, d] = away[rows, d]
