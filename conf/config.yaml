@@ -21,6 +21,12 @@ opponent:                 # the away learner, for tasks whose env.opponents is l
   reward: zero_sum        # minus the attackers' extrinsic reward, every step
   schedule: simultaneous  # simultaneous | alternate (one team learns at a time)
   team_change: 1000       # alternate: training episodes before the learning team swaps
+  latest_ratio: 1.0       # alternate: the frozen team plays its latest policy with this probability, else a snapshot
+  snapshot_every: 10      # the learning team's updates between snapshots (<run>/pool/, with latest_ratio < 1)
+  window: 10              # snapshots kept per team
+  sampler: uniform        # uniform | pfsp, or {name: pfsp, weighting: squared|variance, floor: 0.0, games: 128}
+  elo_k: 16.0             # the Elo step of ratings.csv
+  anchors: []             # finished runs whose attackers every evaluation plays the defender learner against (eval.csv defended_<name>)
 eval:
   every: 500              # training episodes between evaluations on the final task; 0 = off
   episodes: 32

@@ -13,16 +13,26 @@ defenders), so shaping the attackers never pays the defenders.
 Schedules: `simultaneous`, both teams learn every step; `alternate`, one team learns for
 `team_change` training episodes while the other plays its current policy frozen (sampled, no
 learning), then they swap (Unity ML-Agents' self-play, one team at a time); the attackers learn first.
+With `latest_ratio` < 1 the frozen team plays, per episode and environment, a past snapshot of
+itself instead (curriculum/pool.py: snapshot_every, window, sampler uniform | pfsp).
+
+Every episode with learned defenders is also an Elo game (curriculum/ratings.py); metrics.csv's
+`attackers` and `opponent` name who played it (the learner, "attackers" / "defenders", or a
+snapshot, "defenders#3"), as the policy playing when the episode ended.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Dict, Optional
+from pathlib import Path
+from typing import Any, Callable, Dict, List, Optional
 
 import numpy as np
 
 from agents import AGENTS, Transition, agent_config, make_agent
 from config_error import ConfigError
+from curriculum.run_dir import RunDirError
+from curriculum.pool import POOL_SAMPLERS, TEAMS, Pool, player_id, pool_sampler
+from curriculum.ratings import Elo
 from envs import layout
 
 SCHEDULES = ("simultaneous", "alternate")
@@ -36,6 +46,14 @@ class OpponentConfig:
     reward: str = "zero_sum"  # zero_sum: minus the attackers' extrinsic reward, every step
     schedule: str = "simultaneous"  # simultaneous | alternate
     team_change: int = 1000  # alternate: training episodes before the learning team swaps
+    latest_ratio: float = 1.0  # alternate: the frozen team plays its latest policy with this probability, else a snapshot
+    snapshot_every: int = 10  # the learning team's updates between snapshots (latest_ratio < 1)
+    window: int = 10  # snapshots kept per team (<run>/pool/)
+    sampler: Any = "uniform"  # which snapshot: uniform | pfsp ({name: pfsp, weighting: squared, floor: 0.0, games: 128})
+    elo_k: float = 16.0  # the Elo step (ratings.csv)
+    # fixed attackers every evaluation plays the defender learner against: finished runs' directories
+    # (a path, or {name: ..., run: path}); eval.csv's defended_<name> is the defenders' win rate
+    anchors: List[Any] = field(default_factory=list)
 
 
 def away_agent_config(attackers: Dict[str, Any], away: Dict[str, Any]):
@@ -55,33 +73,93 @@ def validate_opponent(cfg: OpponentConfig) -> None:
         raise ConfigError(f"opponent.reward={cfg.reward!r}: allowed {', '.join(REWARDS)}")
     if isinstance(cfg.team_change, bool) or not isinstance(cfg.team_change, int) or cfg.team_change < 1:
         raise ConfigError(f"opponent.team_change={cfg.team_change!r}: must be a whole number of episodes >= 1")
+    if not isinstance(cfg.latest_ratio, (int, float)) or isinstance(cfg.latest_ratio, bool) \
+            or not 0 <= cfg.latest_ratio <= 1:
+        raise ConfigError(f"opponent.latest_ratio={cfg.latest_ratio!r}: must be a probability in [0, 1]")
+    if cfg.latest_ratio < 1 and cfg.schedule != "alternate":
+        raise ConfigError(f"opponent.latest_ratio={cfg.latest_ratio}: snapshots play only for a frozen team; "
+                          "set opponent.schedule=alternate (or latest_ratio 1)")
+    for key in ("snapshot_every", "window"):
+        value = getattr(cfg, key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ConfigError(f"opponent.{key}={value!r}: must be a whole number >= 1")
+    if isinstance(cfg.elo_k, bool) or not isinstance(cfg.elo_k, (int, float)) or not cfg.elo_k > 0:
+        raise ConfigError(f"opponent.elo_k={cfg.elo_k!r}: must be a number > 0")
+    pool_sampler(cfg.sampler)
     name = (cfg.agent or {}).get("name")
     if name is not None and name not in AGENTS:
         raise ConfigError(f"opponent.agent.name={name!r}: allowed {', '.join(sorted(AGENTS))}")
 
 
+def anchor_attackers(cfg: OpponentConfig, attacker_layout: dict) -> list:
+    """(name, agent) per opponent.anchors entry: a finished run's attackers, whose observations
+    must be laid out as this run's. ConfigError or RunDirError names a bad entry."""
+    from curriculum.checkpoint import layout_of
+    from curriculum.evaluation import saved_policy
+    out = []
+    for k, entry in enumerate(cfg.anchors or []):
+        where = f"opponent.anchors[{k}]"
+        entry = dict(entry.items()) if hasattr(entry, "items") else {"run": entry}
+        unknown = sorted(set(entry) - {"name", "run"})
+        if unknown or "run" not in entry:
+            raise ConfigError(f"{where}: {'unknown key ' + unknown[0] if unknown else 'no run'}; "
+                              "an anchor is a run directory, or {name: ..., run: <run directory>}")
+        try:
+            saved, _, agent = saved_policy(Path(str(entry["run"])), defenders=0, opponents="still")
+        except (ConfigError, RunDirError) as e:
+            raise type(e)(f"{where}: {e}") from None
+        theirs = layout_of(saved.env.max_defenders, saved.env.history_obs)
+        if theirs != attacker_layout:
+            raise ConfigError(f"{where}: {entry['run']}'s attackers observe layout {theirs}, and this run's "
+                              f"is {attacker_layout}; an anchor needs the same env.max_defenders and env.history_obs")
+        name = str(entry.get("name") or Path(str(entry["run"])).name)
+        if name in [n for n, _ in out]:
+            raise ConfigError(f"{where}: a second anchor named {name!r}; give it another `name`")
+        out.append((name, agent))
+    return out
+
+
 class AwayTeam:
-    """The away learner in one run: acts for the learned defenders, takes their transitions,
-    and keeps the schedule (which team learns now)."""
+    """The away learner in one run: acts for the learned defenders, takes their transitions, keeps
+    the schedule (which team learns now), the pools the frozen team plays from, and the ratings."""
 
     def __init__(self, cfg: OpponentConfig, attacker_agent: Dict[str, Any], defenders: int, num_envs: int,
-                 history: bool, seed: int, threads: int):
+                 history: bool, seed: int, threads: int, attackers=None, make_attacker: Optional[Callable] = None,
+                 run_dir: Optional[Path] = None, attacker_layout: Optional[dict] = None):
         self.cfg = cfg
         spec = layout.away_spec(history)
-        self.agent = make_agent(away_agent_config(attacker_agent, cfg.agent), spec.dim, num_envs,
-                                num_attackers=defenders, seed=seed, obs_spec=spec)
+        config = away_agent_config(attacker_agent, cfg.agent)
+        make = lambda: make_agent(config, spec.dim, num_envs, num_attackers=defenders, seed=seed, obs_spec=spec)
+        self.agent = make()
         self.agent.update_threads = threads
+        self.live = {"attackers": attackers, "defenders": self.agent}
         self.rng = np.random.default_rng([seed, 41])  # a frozen team's sampled actions
-        self.state = {"learning": "attackers" if cfg.schedule == "alternate" else "both", "since": 0}
+        self.state = {"learning": "attackers" if cfg.schedule == "alternate" else "both", "since": 0,
+                      "updates": {t: 0 for t in TEAMS}}
+        self.elo = Elo(cfg.elo_k)
+        # the pools: only when a frozen team may play a snapshot
+        self.pooled = cfg.latest_ratio < 1
+        self.sampler, self.sampler_options = pool_sampler(cfg.sampler)
+        games = self.sampler_options.get("games", 128)
+        self.layouts = {"attackers": attacker_layout, "defenders": {"dim": spec.dim, "history_obs": bool(history)}}
+        self.pools = {} if not self.pooled else {
+            "attackers": Pool("attackers", run_dir, cfg.window, games, make_attacker),
+            "defenders": Pool("defenders", run_dir, cfg.window, games, make)}
+        self.who = np.zeros(num_envs, int)  # per environment: the frozen team's policy this episode (0: latest)
+        self.draw_rng = np.random.default_rng([seed, 43])
 
     # --- the schedule -----------------------------------------------------------
     def learns(self, team: str) -> bool:
         """Does `team` ("attackers" or "defenders") learn now?"""
         return self.state["learning"] in ("both", team)
 
+    def frozen(self) -> Optional[str]:
+        """The team that plays without learning now (None: both learn)."""
+        return {"attackers": "defenders", "defenders": "attackers"}.get(self.state["learning"])
+
     def episodes_done(self, count: int) -> Optional[str]:
         """count training episodes ended; under `alternate`, the team that learns from now on
-        when it swaps (else None)."""
+        when it swaps (else None). Running episodes go on against the newly frozen team's latest."""
         if self.cfg.schedule != "alternate" or count == 0:
             return None
         self.state["since"] += count
@@ -89,13 +167,84 @@ class AwayTeam:
             return None
         self.state["since"] = 0
         self.state["learning"] = "defenders" if self.state["learning"] == "attackers" else "attackers"
+        self.who[:] = 0
         return self.state["learning"]
 
+    def updated(self, team: str) -> None:
+        """team's learner updated: every snapshot_every updates it joins its pool."""
+        self.state["updates"][team] += 1
+        if self.pooled and self.state["updates"][team] % self.cfg.snapshot_every == 0:
+            k = self.pools[team].snapshot(self.live[team], self.layouts[team])
+            self.elo.copy(team, player_id(team, k))
+            for gone in set(self.elo.ratings) - self._players():
+                self.elo.drop(gone)
+
+    def _players(self) -> set:
+        return {*TEAMS, *(player_id(t, k) for t, p in self.pools.items() for k in p.ids)}
+
+    # --- who plays each episode ---------------------------------------------------
+    def start_stage(self, num_envs: int) -> None:
+        self.who = np.zeros(num_envs, int)
+        for i in range(num_envs):
+            self._draw(i)
+
+    def _draw(self, i: int) -> None:
+        """Env i's next episode: the frozen team's latest, or (1 - latest_ratio) a snapshot."""
+        team = self.frozen()
+        self.who[i] = 0
+        if not self.pooled or team is None or not self.pools[team].ids:
+            return
+        if self.draw_rng.random() < self.cfg.latest_ratio:
+            return
+        pool = self.pools[team]
+        p = POOL_SAMPLERS[self.sampler][0](pool.win_rates(), **{k: v for k, v in self.sampler_options.items()
+                                                               if k != "games"})
+        self.who[i] = pool.ids[int(self.draw_rng.choice(len(pool.ids), p=p))]
+
+    def playing(self, i: int) -> tuple:
+        """(attackers, defenders): the player ids of env i's episode."""
+        team, k = self.frozen(), int(self.who[i])
+        return tuple(player_id(t, k if t == team else 0) for t in TEAMS)
+
+    def episode_ended(self, i: int, attackers_won: bool) -> None:
+        """Env i's episode ended: a rated game, a result for the snapshot it was played against,
+        and the next episode's draw."""
+        attacker, defender = self.playing(i)
+        self.elo.game(attacker, defender, attackers_won)
+        team = self.frozen()
+        if self.pooled and team is not None and self.who[i]:
+            self.pools[team].record(int(self.who[i]), attackers_won == (team == "defenders"))
+        self._draw(i)
+
+    def ratings_row(self) -> dict:
+        """eval.csv's rating_attackers and rating_defenders (the learners')."""
+        return {f"rating_{t}": round(self.elo.rating(t), 3) for t in TEAMS}
+
+    def prune(self) -> None:
+        """A checkpoint was written: snapshot files it does not name can go."""
+        for pool in self.pools.values():
+            pool.prune()
+
     # --- acting and learning -------------------------------------------------------
+    def play(self, team: str, obs: np.ndarray) -> np.ndarray:
+        """The frozen team's actions: each environment's policy this episode, sampled, no learning."""
+        live = self.live[team]
+        if not self.who.any():  # every environment on the latest: one batch
+            return live.policy(obs, greedy=False, rng=self.rng)
+        out = None
+        for k in np.unique(self.who):
+            rows = np.flatnonzero(self.who == k)
+            player = live if k == 0 else self.pools[team].players[int(k)]
+            a = player.policy(obs[rows], greedy=False, rng=self.rng)
+            if out is None:
+                out = np.zeros((len(obs),) + a.shape[1:], a.dtype)
+            out[rows] = a
+        return out
+
     def act(self, obs: np.ndarray) -> np.ndarray:
         if self.learns("defenders"):
             return self.agent.act(obs)
-        return self.agent.policy(obs, greedy=False, rng=self.rng)
+        return self.play("defenders", obs)
 
     def step(self, obs, actions, reward, ev, final_obs):
         """The defenders' step (reward (N,): theirs); stats when the away learner updated."""
@@ -109,9 +258,18 @@ class AwayTeam:
         return -extrinsic
 
     def state_dict(self) -> dict:
-        return {"agent": self.agent.state_dict(), "schedule": dict(self.state), "rng": self.rng.bit_generator.state}
+        return {"agent": self.agent.state_dict(), "schedule": {**self.state, "updates": dict(self.state["updates"])},
+                "rng": self.rng.bit_generator.state, "elo": self.elo.state_dict(), "who": self.who.copy(),
+                "draw_rng": self.draw_rng.bit_generator.state,
+                "pools": {t: p.state_dict() for t, p in self.pools.items()}}
 
     def load_state_dict(self, s: dict) -> None:
         self.agent.load_state_dict(s["agent"])
-        self.state = dict(s["schedule"])
+        self.state = {"updates": {t: 0 for t in TEAMS}, **s["schedule"]}
         self.rng.bit_generator.state = s["rng"]
+        if "elo" in s:  # checkpoints from before ratings and pools
+            self.elo.load_state_dict(s["elo"])
+            self.who = np.array(s["who"], int)
+            self.draw_rng.bit_generator.state = s["draw_rng"]
+            for t, pool in self.pools.items():
+                pool.load_state_dict(s["pools"][t], self.layouts[t])

@@ -20,7 +20,7 @@ from tqdm import tqdm
 from agents import Transition, make_agent
 from agents.base import Agent
 from config_error import ConfigError
-from curriculum.away import AwayTeam
+from curriculum.away import AwayTeam, anchor_attackers
 from curriculum.evaluation import panel, play_episodes
 from curriculum.experiment import ExperimentConfig
 from curriculum.promotion import Promotion
@@ -108,7 +108,7 @@ class Orchestrator:
         self.task_names = list(dict.fromkeys(t.name for o in own for t in o))
         # opponent=learn: per stage, how many defenders the away learner plays (0: none)
         self.learned = [learned_count(tasks, f"curriculum.stages.{n}") for tasks, (n, _) in zip(self.stage_tasks, self.stages)]
-        self.away_columns = ["opponent", "away_return"] if any(self.learned) else []
+        self.away_columns = ["attackers", "opponent", "away_return"] if any(self.learned) else []
         self.columns = (["episode", "stage", "stage_name", "stage_episode", "task", "env_steps", "length",
                          "success", "return", "extrinsic", "shaping"] + self.away_columns + [f"r_{t}" for t in self.terms]
                         + ["touched_0", "touched_1", "goal", "own_goal", "ball_out", "timeout", "sim_seconds", "wall_seconds"])
@@ -116,9 +116,16 @@ class Orchestrator:
         spec = layout.spec(cfg.env.max_defenders, cfg.env.history_obs)
         self.agent = make_agent(cfg.agent, spec.dim, cfg.sim.num_envs, seed=cfg.seed, obs_spec=spec)
         self.agent.update_threads = cfg.sim.nthread
+        self.layout = checkpoints.layout_of(cfg.env.max_defenders, cfg.env.history_obs)
         self.away = None if not any(self.learned) else AwayTeam(
             cfg.opponent, cfg.agent, max(self.learned), cfg.sim.num_envs, cfg.env.history_obs,
-            seed=cfg.seed + 100_003, threads=cfg.sim.nthread)
+            seed=cfg.seed + 100_003, threads=cfg.sim.nthread, attackers=self.agent, run_dir=self.run_dir,
+            make_attacker=lambda: make_agent(cfg.agent, spec.dim, cfg.sim.num_envs, seed=cfg.seed, obs_spec=spec),
+            attacker_layout=self.layout)
+        if cfg.opponent.anchors and not learned_count([self.eval_task], "the final task"):
+            raise ConfigError("opponent.anchors: the final task's defenders are scripted; anchors play the "
+                              "defender learner, so the final task needs env.opponents=learn")
+        self.anchors = [] if self.away is None else anchor_attackers(cfg.opponent, self.layout)
         self.labels = None if self.away is None else [  # metrics.csv's `opponent`, per stage and task
             [label(resolve(t.env.opponents, t.env.opponent_speed, t.env.defenders, t.env.max_defenders))
              for t in tasks] for tasks in self.stage_tasks]
@@ -131,7 +138,6 @@ class Orchestrator:
         self.state = dict(stage=0, episodes=0, env_steps=0, sim_seconds=0.0, evals=0, updates=0, wall=0.0,
                           stage_log=[], last_eval=None, final_window=[], curriculum_rows=0)
         self.resume_point = None  # a mid-stage checkpoint, consumed by the first _run_stage
-        self.layout = checkpoints.layout_of(cfg.env.max_defenders, cfg.env.history_obs)
         if checkpoint is not None:  # read and checked by curriculum.checkpoint
             if checkpoint["layout"] != self.layout:
                 raise RunDirError(f"resume={self.run_dir}: {self.run_dir / checkpoints.CHECKPOINT} was written for "
@@ -153,7 +159,9 @@ class Orchestrator:
         # rows the checkpoint accounts for are kept; later ones are replayed (0 on a fresh run)
         self.metrics = CsvLog(self.run_dir / "metrics.csv", self.columns, keep_rows=self.state["episodes"])
         self.evals = CsvLog(self.run_dir / "eval.csv", EVAL_COLUMNS + [
-            f"{k}_{m}" for m, _ in self.panel if m is not None for k in PANEL_COLUMNS], keep_rows=self.state["evals"])
+            f"{k}_{m}" for m, _ in self.panel if m is not None for k in PANEL_COLUMNS]
+            + ([] if self.away is None else list(self.away.ratings_row()))
+            + [f"defended_{name}" for name, _ in self.anchors], keep_rows=self.state["evals"])
         self.updates = CsvLog(self.run_dir / "updates.csv", ["update", "episode", "env_steps",
                                                              *self.agent.stats_keys],
                               keep_rows=self.state["updates"])
@@ -163,6 +171,9 @@ class Orchestrator:
         self.away_updates = None if self.away is None else CsvLog(
             self.run_dir / "away_updates.csv", ["update", "episode", "env_steps", *self.away.agent.stats_keys],
             keep_rows=self.state.get("away_updates", 0))
+        self.ratings = None if self.away is None else CsvLog(  # every rated player, at each evaluation and stage end
+            self.run_dir / "ratings.csv", ["episode", "player", "rating", "games"],
+            keep_rows=self.state.get("ratings_rows", 0))
         if checkpoint is not None:  # the view again from the rows the checkpoint kept
             self.log.rebuild(*(read_rows(self.run_dir / f)
                                for f in ("metrics.csv", "eval.csv", "updates.csv", "curriculum.csv")))
@@ -241,6 +252,7 @@ class Orchestrator:
             away_obs, away_acc = env.away_obs, np.zeros(n)
             if away is not None:
                 away.agent.start_stage(n, self.stage_envs[si].max_steps, reset_optimizer=False)
+                away.start_stage(n)
             acc = np.zeros((n, len(reward.names)))
             length = np.zeros(n, int)  # control steps of each environment's running episode
             st.setdefault("stage_start", {})[name] = st["episodes"] + 1
@@ -252,8 +264,8 @@ class Orchestrator:
         next_checkpoint = (st["episodes"] // cfg.checkpoint_every + 1) * cfg.checkpoint_every
         promoted = None
         while promoted is None:
-            learns = self.away is None or self.away.learns("attackers")
-            actions = self.agent.act(obs) if learns else self.agent.policy(obs, greedy=False, rng=self.away.rng)
+            learns = away is None or away.learns("attackers")  # with scripted defenders the attackers always learn
+            actions = self.agent.act(obs) if learns else away.play("attackers", obs)
             values = None if scores is None else self.agent.values(obs)
             if away is None:
                 next_obs, ev, final_obs = env.step(actions)
@@ -284,8 +296,14 @@ class Orchestrator:
                 task, success = int(ev.task[i]), bool(ev.success[i])
                 score = None if scores is None else scores.finish(  # bootstrapped if cut by the time limit
                     i, int(length[i]), 0.0 if ev.terminated[i] else float(self.agent.values(final_obs[i:i + 1])[0]))
-                self._write_row(si, name, promo.count + 1, ev, i, acc[i], reward, int(length[i]), tasks[task].name,
-                                (self.labels[si][task], away_acc[i]) if self.away is not None else None)
+                if self.away is None:
+                    who = None
+                elif away is None:  # a stage of scripted defenders in a self-play run
+                    who = ("attackers", self.labels[si][task], away_acc[i])
+                else:
+                    who = (*away.playing(i), away_acc[i])
+                    away.episode_ended(i, success)
+                self._write_row(si, name, promo.count + 1, ev, i, acc[i], reward, int(length[i]), tasks[task].name, who)
                 acc[i], length[i], away_acc[i] = 0.0, 0, 0.0
                 promoted = promo.add(success, own=task < own)
                 if task < own and sampler.observe(task, success, score):
@@ -304,6 +322,7 @@ class Orchestrator:
                 self._check(self.agent.end_stage())
                 if away is not None:
                     self._check(away.agent.end_stage(), away=True)
+                    self._ratings()
             if eval_due:
                 self._evaluate(si, name, promo.count)
             if promoted:
@@ -374,8 +393,8 @@ class Orchestrator:
                "goal": int(ev.goal[i]), "own_goal": int(ev.own_goal[i]), "ball_out": int(ev.ball_out[i]),
                "timeout": int(ev.timeout[i]), "sim_seconds": round(st["sim_seconds"], 3),
                "wall_seconds": round(time.time() - self.t0, 3)}
-        if away is not None:  # opponent=learn runs: who defended, and the defenders' return
-            row["opponent"], row["away_return"] = away[0], float(away[1])
+        if away is not None:  # opponent=learn runs: who attacked and defended, and the defenders' return
+            row["attackers"], row["opponent"], row["away_return"] = away[0], away[1], float(away[2])
         for t in self.terms:
             row[f"r_{t}"] = float(per_term.get(t, 0.0))
         self.metrics.write(row)
@@ -401,6 +420,8 @@ class Orchestrator:
             losses = ", ".join(f"{k} {v}" for k, v in stats.items() if k.endswith("loss"))
             raise TrainingError(f"NaN in the {'away ' if away else ''}learner at episode {self.state['episodes']} ({losses}); "
                                 f"the last good checkpoint is {self.run_dir / 'checkpoints/last.pt'}")
+        if self.away is not None:  # a good update: the pools may take a snapshot of it
+            self.away.updated("defenders" if away else "attackers")
 
     def _evaluate(self, si: int, name: str, stage_episodes: int) -> None:
         """N episodes on the final stage's scenario (on each eval.opponents member), from fresh environments."""
@@ -429,6 +450,14 @@ class Orchestrator:
             if member is not None:
                 row.update({f"success_{member}": float(m_success.mean()), f"return_{member}": float(m_ret.mean()),
                             f"length_{member}": float(m_length.mean())})
+        if self.away is not None:
+            row.update(self.away.ratings_row())
+            self._ratings()
+        for j, (anchor, attackers) in enumerate(self.anchors):  # the defender learner against fixed attackers
+            a_success = play_episodes(attackers, self.eval_task.env, cfg.sim, cfg.eval.episodes,
+                                      10_000_019 + cfg.seed * 1000 + k, cfg.eval.greedy,
+                                      np.random.default_rng([cfg.seed, k, 19, j]), away=self.away.agent)[0]
+            row[f"defended_{anchor}"] = 1.0 - float(a_success.mean())
         self.evals.write(row)
         self.log.evaluation(row)
         self.evals.flush()
@@ -453,9 +482,18 @@ class Orchestrator:
             **({} if sampler is None else {
                 "sampler": sampler.state_dict(), "draw_rng": draw_rng.bit_generator.state}),
             **({} if scores is None else {"scores": scores.state_dict()})})
+        if self.away is not None:
+            self.away.prune()
+
+    def _ratings(self) -> None:
+        """ratings.csv: every rated player's Elo now."""
+        rows = self.away.elo.rows(self.state["episodes"])
+        for row in rows:
+            self.ratings.write(row)
+        self.state["ratings_rows"] = self.state.get("ratings_rows", 0) + len(rows)
 
     def _csvs(self) -> list:
-        return [self.metrics, self.evals, self.updates, self.curriculum] + [self.away_updates] * (self.away is not None)
+        return [self.metrics, self.evals, self.updates, self.curriculum] + [self.away_updates, self.ratings] * (self.away is not None)
 
     def _final_rate(self) -> float:
         window = self.state["final_window"]

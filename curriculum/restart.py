@@ -25,7 +25,9 @@ DONE = ("finished", "failed", "pruned")  # a summary with one of these is final:
 # keys added after runs were published: at these defaults they are not part of a run's identity
 LATER_KEYS = {"env.opponents": "still", "env.opponent_speed": 1.0, "eval.opponents": [],
               "opponent.agent": {}, "opponent.reward": "zero_sum", "opponent.schedule": "simultaneous",
-              "opponent.team_change": 1000}
+              "opponent.team_change": 1000, "opponent.latest_ratio": 1.0, "opponent.snapshot_every": 10,
+              "opponent.window": 10, "opponent.sampler": "uniform", "opponent.elo_k": 16.0,
+              "opponent.anchors": []}
 LATER_SECTIONS = ("opponent",)  # sections added later: left out of a run's identity when empty
 
 

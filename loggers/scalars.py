@@ -66,6 +66,8 @@ class ScalarView(Logger):
         for key, value in row.items():
             if key.startswith("success_") and key != "success_rate":
                 self.scalar(f"eval/success/{key[len('success_'):]}", float(value), step)
+            elif key.startswith("rating_"):  # self-play: the learners' Elo (ratings.csv has every player)
+                self.scalar(f"ratings/{key[len('rating_'):]}", float(value), step)
         if int(row["stage"]) == self.last_stage:
             self.scalar("eval/success_rate_final_stage", float(row["success_rate"]), int(row["final_stage_episode"]))
 

@@ -4,11 +4,14 @@ import csv
 
 import numpy as np
 import pytest
+import torch
 
 from envs import layout
 from envs.batch_backend import BatchVecEnv
 from envs.composer_backend import ComposerVecEnv
 from curriculum.away import AwayTeam, OpponentConfig
+from curriculum.pool import Pool, pfsp
+from curriculum.ratings import Elo
 from rewards import Reward, RewardConfig, TaskRewards
 from tests.cli import ROOT, kill_when, run
 from tests.scripted import FORWARD
@@ -17,6 +20,11 @@ from tests.test_batch_parity import busy_env3
 SELFPLAY = ["env=env4", "opponent=learn", "agent=ppo", "agent.rollout_steps=6", "agent.epochs=2", "agent.minibatches=2",
             "curriculum=single", "curriculum.stages.train.episodes=24", "env.time_limit=1.0", "sim.num_envs=4",
             "eval.every=8", "eval.episodes=2", "checkpoint_every=4", "progress=false"]
+
+
+# alternate with snapshots: every update joins the pool, the frozen team plays a snapshot 70% of the time
+POOLED = [*SELFPLAY, "curriculum.stages.train.episodes=40", "opponent.schedule=alternate", "opponent.team_change=8",
+          "opponent.latest_ratio=0.3", "opponent.snapshot_every=1", "opponent.window=3", "opponent.sampler=pfsp"]
 
 
 def rows(path):
@@ -69,7 +77,7 @@ def test_the_defenders_view_is_mirrored_and_their_pieces_are_where_the_layout_sa
     assert not mate.any()
 
 
-def test_zero_sum_the_defenders_returns_are_minus_the_attackers_extrinsic_returns_with_a_goal():
+def test_zero_sum_the_defenders_returns_are_minus_the_attackers_extrinsic_returns_with_a_goal(tmp_path):
     cfg = busy_env3(2, opponents="learn", success="goal")
     env = BatchVecEnv(cfg, 2, 5, nthread=1)
     reward = TaskRewards([Reward(RewardConfig(name="t", terms={"goal": {"weight": 10.0},
@@ -85,11 +93,11 @@ def test_zero_sum_the_defenders_returns_are_minus_the_attackers_extrinsic_return
         assert (AwayTeam.reward(reward.extrinsic(per_term))[ev.goal] == -10.0).all()
     assert goals > 0 and np.allclose(away, -ext) and (away < 0).any()
     # a whole run: every episode's row pays the defenders minus the attackers' extrinsic return
-    out = ROOT / "runs" / "test_selfplay_zero_sum"
+    out = tmp_path / "zero_sum"
     res = run([*SELFPLAY, f"hydra.run.dir={out}"])
     assert res.returncode == 0, res.stderr[-2000:]
     metrics = rows(out / "metrics.csv")
-    assert len(metrics) == 24 and {r["opponent"] for r in metrics} == {"learn"}
+    assert len(metrics) == 24 and {(r["attackers"], r["opponent"]) for r in metrics} == {("attackers", "defenders")}
     assert all(float(r["away_return"]) == -float(r["extrinsic"]) for r in metrics)
     assert len(rows(out / "away_updates.csv")) >= 2 and len(rows(out / "updates.csv")) >= 2
 
@@ -130,20 +138,26 @@ def test_alternate_changes_only_the_learning_teams_parameters():
 
 
 def test_kill_9_during_self_play_resumes_row_for_row(tmp_path):
+    """With snapshot pools and pfsp: the same rows, ratings and pool after a kill -9 and resume."""
     import os
     import subprocess
     import sys
     ref, out = tmp_path / "ref", tmp_path / "killed"
-    res = run([*SELFPLAY, f"hydra.run.dir={ref}"])
+    res = run([*POOLED, f"hydra.run.dir={ref}"])
     assert res.returncode == 0, res.stderr[-2000:]
-    proc = subprocess.Popen([sys.executable, "run.py", *SELFPLAY, f"hydra.run.dir={out}"], cwd=ROOT,
+    proc = subprocess.Popen([sys.executable, "run.py", *POOLED, f"hydra.run.dir={out}"], cwd=ROOT,
                             env={**os.environ, "MUJOCO_GL": "disable"}, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     kill_when(proc, out / "checkpoints" / "last.pt", lambda st: st["mid_stage"] and st["progress"]["episodes"] >= 10)
     assert not (out / "summary.json").exists()
     res = run([f"resume={out}"])
     assert res.returncode == 0, res.stderr[-2000:]
-    for name in ("metrics.csv", "eval.csv", "updates.csv", "away_updates.csv"):
+    for name in ("metrics.csv", "eval.csv", "updates.csv", "away_updates.csv", "ratings.csv"):
         assert rows(out / name) == rows(ref / name), name
+    assert {r["attackers"] for r in rows(out / "metrics.csv")} > {"attackers"}  # snapshots did play
+    assert sorted(p.name for p in (out / "pool").iterdir()) == sorted(p.name for p in (ref / "pool").iterdir())
+    for p in (ref / "pool").iterdir():
+        a, b = (torch.load(d / "pool" / p.name, weights_only=True)["agent"]["actor"] for d in (ref, out))
+        assert all(torch.equal(a[k], b[k]) for k in a), p.name
 
 
 @pytest.mark.parametrize("override,needle", [
@@ -153,9 +167,127 @@ def test_kill_9_during_self_play_resumes_row_for_row(tmp_path):
     (["+opponent.agent.bogus=1"], "opponent.agent.bogus: not an option of agent 'ppo'"),
     (["+opponent.agent.name=sac"], "opponent.agent.name='sac': allowed"),
     (["env.opponents=[learn,chase]"], "has learned and scripted defenders"),
+    (["opponent.schedule=alternate", "opponent.latest_ratio=1.5"], "opponent.latest_ratio=1.5: must be a probability in [0, 1]"),
+    (["opponent.latest_ratio=0.5"], "opponent.latest_ratio=0.5: snapshots play only for a frozen team"),
+    (["opponent.window=0"], "opponent.window=0: must be a whole number >= 1"),
+    (["opponent.snapshot_every=0"], "opponent.snapshot_every=0: must be a whole number >= 1"),
+    (["opponent.sampler=best"], "opponent.sampler='best': unknown sampler; allowed: uniform, pfsp"),
+    (["opponent.sampler={name:pfsp,weighting:cubic}"], "opponent.sampler.weighting='cubic': must be one of squared, variance"),
+    (["opponent.sampler={name:uniform,floor:0.1}"], "opponent.sampler.floor: not an option of sampler 'uniform'"),
+    (["opponent.elo_k=0"], "opponent.elo_k=0.0: must be a number > 0"),
 ])
 def test_bad_self_play_options_are_one_line_and_exit_2(override, needle, tmp_path):
     res = run([*SELFPLAY, *override, f"hydra.run.dir={tmp_path / 'bad'}"])
     assert res.returncode == 2, res.stderr[-1500:]
     assert needle in res.stderr and len([line for line in res.stderr.splitlines() if line.strip()]) == 1, res.stderr
     assert not (tmp_path / "bad" / "metrics.csv").exists()
+
+
+def test_pfsp_weights_are_the_formula_with_its_floor_and_uniform_when_all_are_zero():
+    w = np.array([0.0, 0.25, 0.5, 1.0])
+    np.testing.assert_allclose(pfsp(w, "squared"), (1 - w) ** 2 / ((1 - w) ** 2).sum())
+    np.testing.assert_allclose(pfsp(w, "variance"), w * (1 - w) / (w * (1 - w)).sum())
+    floored = np.maximum(w * (1 - w), 0.1)
+    np.testing.assert_allclose(pfsp(w, "variance", floor=0.1), floored / floored.sum())
+    np.testing.assert_allclose(pfsp(np.ones(3), "squared"), np.full(3, 1 / 3))  # beaten every time: uniform
+
+
+def test_elo_by_hand_and_what_one_side_gains_the_other_loses():
+    elo = Elo(k=16, initial=1200)
+    assert elo.game("attackers", "defenders", True) == pytest.approx(8.0)  # even: E = 0.5
+    assert elo.rating("attackers") == 1208 and elo.rating("defenders") == 1192
+    expected = 1 / (1 + 10 ** ((1192 - 1208) / 400))
+    assert elo.game("attackers", "defenders", False) == pytest.approx(-16 * expected)
+    assert elo.rating("attackers") + elo.rating("defenders") == pytest.approx(2400)
+    elo.copy("defenders", "defenders#1")
+    assert elo.rating("defenders#1") == elo.rating("defenders") and elo.games["defenders#1"] == 0
+    total, rng = sum(elo.ratings.values()), np.random.default_rng(0)
+    for _ in range(200):
+        elo.game("attackers", rng.choice(["defenders", "defenders#1"]), bool(rng.random() < 0.3))
+    assert sum(elo.ratings.values()) == pytest.approx(total) and elo.rating("defenders#1") != elo.rating("defenders")
+    assert elo.games["attackers"] == 202 and elo.games["defenders"] + elo.games["defenders#1"] == 202
+
+
+def tiny_team(tmp_path, **options):
+    cfg = OpponentConfig(schedule="alternate", team_change=1000, latest_ratio=0.3, snapshot_every=1, window=3, **options)
+    agent = {"name": "ppo", "rollout_steps": 4, "epochs": 1, "minibatches": 1}
+    return AwayTeam(cfg, agent, 2, 4, True, 0, 1, attackers=None, run_dir=tmp_path,
+                    attacker_layout={"dim": 1}), agent
+
+
+def test_the_pool_keeps_window_snapshots_and_deletes_files_only_when_pruned(tmp_path):
+    team, _ = tiny_team(tmp_path)
+    for _ in range(5):  # five defender updates: snapshots 1..5, the last three kept
+        team.updated("defenders")
+    assert team.pools["defenders"].ids == [3, 4, 5]
+    files = lambda: sorted(p.name for p in (tmp_path / "pool").iterdir())
+    assert files() == [f"defenders_{k}.pt" for k in range(1, 6)]  # until a checkpoint no longer names them
+    team.prune()
+    assert files() == ["defenders_3.pt", "defenders_4.pt", "defenders_5.pt"]
+    assert set(team.elo.ratings) == {"defenders#3", "defenders#4", "defenders#5"}
+    # a resumed pool reads its players back from the files: the same policy
+    state = team.state_dict()
+    again, _ = tiny_team(tmp_path)
+    again.load_state_dict(state)
+    obs = np.random.default_rng(1).standard_normal((4, 2, layout.obs_dim(0, True, away=True))).astype(np.float32)
+    for k in (3, 4, 5):
+        a = team.pools["defenders"].players[k].policy(obs, greedy=True, rng=None)
+        np.testing.assert_array_equal(a, again.pools["defenders"].players[k].policy(obs, greedy=True, rng=None))
+
+
+def test_a_snapshot_of_another_layout_is_one_clear_error(tmp_path):
+    from curriculum.run_dir import RunDirError
+    team, _ = tiny_team(tmp_path)
+    team.updated("defenders")
+    pool = Pool("defenders", tmp_path, 3, 8, lambda: None)
+    with pytest.raises(RunDirError, match="defenders_1.pt was written for observation layout"):
+        pool.load_state_dict(team.pools["defenders"].state_dict(), {"dim": 999, "history_obs": True})
+    (tmp_path / "pool" / "defenders_1.pt").write_bytes(b"not a snapshot")
+    with pytest.raises(RunDirError, match="defenders_1.pt: snapshot is corrupt"):
+        pool.load_state_dict(team.pools["defenders"].state_dict(), team.layouts["defenders"])
+
+
+@pytest.mark.parametrize("sampler", ["uniform", {"name": "pfsp", "weighting": "squared"}])
+def test_the_frozen_team_plays_its_latest_at_latest_ratio_else_a_snapshot_by_the_sampler(tmp_path, sampler):
+    team, _ = tiny_team(tmp_path, sampler=sampler)
+    team.state["learning"] = "attackers"  # the defenders are frozen and play from their pool
+    for _ in range(3):
+        team.updated("defenders")
+    pool = team.pools["defenders"]
+    for k, won in ((1, [1] * 8), (2, [1, 0] * 4), (3, [0] * 8)):  # the attackers' results against each
+        pool.results[k].extend(won)
+    draws = []
+    for _ in range(4000):
+        team._draw(0)
+        draws.append(int(team.who[0]))
+    draws = np.array(draws)
+    assert abs((draws == 0).mean() - 0.3) < 0.03
+    seen = np.array([(draws == k).sum() for k in (1, 2, 3)]) / (draws > 0).sum()
+    want = np.full(3, 1 / 3) if sampler == "uniform" else pfsp(np.array([1.0, 0.5, 0.0]), "squared")
+    np.testing.assert_allclose(seen, want, atol=0.04)
+    assert team.playing(0)[0] == "attackers" and team.playing(0)[1] == ("defenders" if not team.who[0]
+                                                                         else f"defenders#{team.who[0]}")
+
+
+def test_anchors_play_the_defender_learner_against_a_finished_runs_attackers_each_evaluation(tmp_path):
+    still = tmp_path / "still"
+    res = run([*SELFPLAY, "env.opponents=still", "curriculum.stages.train.episodes=8", f"hydra.run.dir={still}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    out = tmp_path / "anchored"
+    res = run([*SELFPLAY, f"opponent.anchors=[{still},{{name:again,run:{still}}}]", f"hydra.run.dir={out}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    evals = rows(out / "eval.csv")
+    assert len(evals) == 3
+    for r in evals:  # the defenders' win rate over eval.episodes=2 games against each anchor
+        assert {float(r["defended_still"]), float(r["defended_again"])} <= {0.0, 0.5, 1.0}
+        assert float(r["rating_attackers"]) + float(r["rating_defenders"]) == pytest.approx(2400, abs=0.01)
+    ratings = rows(out / "ratings.csv")
+    assert {r["player"] for r in ratings} == {"attackers", "defenders"}
+    assert int(ratings[-1]["games"]) == 24  # every training episode was a game
+    for bad, needle in (([f"opponent.anchors=[{tmp_path / 'nowhere'}]"], "opponent.anchors[0]: "),
+                        ([f"opponent.anchors=[{still}]", "env.history_obs=false"], "an anchor needs the same"),
+                        ([f"opponent.anchors=[{still}]", "env.opponents=chase"], "the final task's defenders are scripted")):
+        res = run([*SELFPLAY, *bad, f"hydra.run.dir={tmp_path / 'bad'}"])
+        assert res.returncode == 2 and needle in res.stderr, res.stderr[-1500:]
+        assert len([line for line in res.stderr.splitlines() if line.strip()]) == 1, res.stderr
+        assert not (tmp_path / "bad" / "metrics.csv").exists()
