@@ -118,3 +118,35 @@ def saved_policy(run_dir: Path, checkpoint: Path = None, defenders: int = None, 
                        seed=cfg.seed, obs_spec=layout.spec(env.max_defenders, env.history_obs))
     agent.load_state_dict(state["agent"])
     return cfg, env, agent
+
+
+def saved_defenders(run_dir: Path):
+    """A finished self-play run's defenders: (its config, how many defenders its away learner
+    plays, the away agent with its last weights). RunDirError or ConfigError with one line."""
+    from agents import make_agent
+    from config_error import ConfigError
+    from curriculum.away import away_agent_config
+    from curriculum.checkpoint import CHECKPOINT, layout_of, read as read_checkpoint
+    from curriculum.experiment import saved_config, validate
+    from curriculum.run_dir import RunDirError
+    from curriculum.stages import learned_counts
+    from envs import layout
+
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise RunDirError(f"{run_dir}: no such run directory")
+    cfg = validate(saved_config(run_dir, str(run_dir)))
+    count = max(learned_counts(cfg.curriculum, cfg.env))
+    if not count:
+        raise ConfigError(f"{run_dir}: no stage of its curriculum has learned defenders (opponent 'learn')")
+    if not (run_dir / CHECKPOINT).exists():
+        raise RunDirError(f"{run_dir}: no {CHECKPOINT} (results.publish drops finished runs' checkpoints; "
+                          "use the study's own run directories)")
+    state = read_checkpoint(run_dir / CHECKPOINT, str(run_dir), layout_of(cfg.env.max_defenders, cfg.env.history_obs))
+    if "away" not in state:
+        raise RunDirError(f"{run_dir}: its checkpoint holds no away learner")
+    spec = layout.away_spec(cfg.env.history_obs)
+    agent = make_agent(away_agent_config(cfg.agent, cfg.opponent.agent), spec.dim, cfg.sim.num_envs,
+                       num_attackers=count, seed=cfg.seed, obs_spec=spec)
+    agent.load_state_dict(state["away"]["agent"])
+    return cfg, count, agent

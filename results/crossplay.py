@@ -1,0 +1,187 @@
+"""Cross-play: every finished run's attackers against every defender policy, one matrix.
+
+    python -m results.crossplay --attackers runs/studies/selfplay_env3 --defenders runs/studies/selfplay_env3 \
+        still chase@0.5 keeper+chase@1 --episodes 32 --out docs/results/selfplay_env3/crossplay
+
+Rows are the attacker runs' conditions (as compare.py labels them; the runs under each
+--attackers directory, searched recursively). Columns are defender groups: a directory's
+finished self-play runs (opponent=learn; their away learner's last weights), grouped by
+condition, or a scripted setting written as `name`, `name@speed` or `a+b@speed` (`still`,
+`chase@0.5`, `keeper+chase@1`, the labels eval.csv's panel columns use). Every attacker run plays
+--episodes fresh episodes against every member of every group on its own final task with that
+group's defenders, with its evaluation's action rule (`eval.greedy`); the defenders act alike.
+Episode starts depend on the attacker run's seed and --seed only, so every column plays the same
+starts. A cell is the attackers' success: per attacker run, the mean over the group's members,
+then the mean over the row's runs with a 95% bootstrap CI over them (seeds).
+
+Printed as Markdown; with --out DIR also crossplay.md, crossplay.csv (one row per cell),
+crossplay_pairs.csv (one row per attacker run and defender member) and crossplay.png (a heat map).
+Every run needs its checkpoints/last.pt (results.publish drops finished runs' checkpoints, so
+use the study's own run directories).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "disable")  # nothing renders
+
+import numpy as np  # noqa: E402
+
+from results import CompareError  # noqa: E402
+from results.load import find_runs, label_conditions, write_csv  # noqa: E402
+from results.stats import bootstrap_ci  # noqa: E402
+
+CELL_COLUMNS = ["attackers", "defenders", "success", "ci_low", "ci_high", "attacker_runs", "defender_members", "episodes"]
+PAIR_COLUMNS = ["attackers", "attacker_run", "seed", "defenders", "defender", "episodes", "success_rate"]
+
+
+def scripted(text: str) -> dict:
+    """`a+b@speed` as env keys: {'opponents': ..., 'opponent_speed': ...}."""
+    from config_error import ConfigError
+    names, _, speed = text.partition("@")
+    try:
+        speed = float(speed) if speed else 1.0
+    except ValueError:
+        raise ConfigError(f"--defenders {text}: the speed after @ must be a number in [0, 1]") from None
+    parts = names.split("+")
+    return {"opponents": parts[0] if len(parts) == 1 else parts, "opponent_speed": speed}
+
+
+def defender_groups(entries) -> dict:
+    """group name -> members, each ("scripted", env keys) or ("learned", run path)."""
+    from opponents import OPPONENTS
+    groups = {}
+    for entry in entries:
+        if Path(entry).is_dir():
+            runs = [r for r in find_runs([entry]) if r.status == "finished"]
+            if not runs:
+                raise CompareError(f"--defenders {entry}: no finished runs in it")
+            label_conditions(runs)
+            for r in runs:
+                name = Path(entry).name if r.condition == "all runs" else r.condition
+                groups.setdefault(name, []).append(("learned", r.path))
+        else:
+            keys = scripted(entry)
+            names = keys["opponents"] if isinstance(keys["opponents"], list) else [keys["opponents"]]
+            unknown = [n for n in names if n not in OPPONENTS or n == "learn"]
+            if unknown:
+                raise CompareError(f"--defenders {entry}: {unknown[0]!r} is neither a directory nor a scripted opponent "
+                                   f"(allowed: {', '.join(n for n in OPPONENTS if n != 'learn')})")
+            groups[entry] = [("scripted", keys)]
+    return groups
+
+
+def play(attacker_run: Path, member, episodes: int, seed: int, defenders_cache: dict) -> float:
+    """The attackers of attacker_run against one defender member: their success rate."""
+    from config_error import ConfigError
+    from curriculum.evaluation import final_task, play_episodes, saved_defenders, saved_policy
+    from opponents import resolve
+
+    cfg, _, agent = saved_policy(attacker_run, defenders=0, opponents="still")
+    env = final_task(cfg).env
+    kind, what = member
+    away = None
+    if kind == "scripted":
+        count = len(what["opponents"]) if isinstance(what["opponents"], list) else max(env.defenders, 1)
+        env = dataclasses.replace(env, defenders=count, **what)
+        resolve(env.opponents, env.opponent_speed, env.defenders, env.max_defenders, f"--defenders {what}")
+    else:
+        if what not in defenders_cache:
+            defenders_cache[what] = saved_defenders(what)
+        d_cfg, count, away = defenders_cache[what]
+        if d_cfg.env.history_obs != env.history_obs or count > env.max_defenders:
+            raise ConfigError(f"{what}'s defenders ({count}, history_obs {d_cfg.env.history_obs}) cannot play "
+                              f"{attacker_run}'s final task (max_defenders {env.max_defenders}, history_obs {env.history_obs})")
+        env = dataclasses.replace(env, defenders=count, opponents="learn")
+    success = play_episodes(agent, env, cfg.sim, episodes, 30_000_001 + seed * 1000 + cfg.seed, cfg.eval.greedy,
+                            np.random.default_rng([cfg.seed, seed, 31]), away=away)[0]
+    return float(success.mean())
+
+
+def heat_map(cells: list, rows: list, cols: list, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    grid = np.array([[next(c["success"] for c in cells if c["attackers"] == r and c["defenders"] == d)
+                      for d in cols] for r in rows])
+    fig, ax = plt.subplots(figsize=(1.6 + 1.3 * len(cols), 1.2 + 0.6 * len(rows)))
+    im = ax.imshow(grid, vmin=0, vmax=1, cmap="viridis")
+    for i in range(len(rows)):
+        for j in range(len(cols)):
+            ax.text(j, i, f"{grid[i, j]:.2f}", ha="center", va="center", color="w" if grid[i, j] < 0.6 else "k")
+    ax.set_xticks(range(len(cols)), cols, rotation=30, ha="right")
+    ax.set_yticks(range(len(rows)), rows)
+    ax.set_xlabel("defenders")
+    ax.set_ylabel("attackers")
+    fig.colorbar(im, ax=ax, label="attackers' success")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m results.crossplay", description=__doc__.splitlines()[0])
+    p.add_argument("--attackers", nargs="+", required=True, help="run or study directories (searched recursively)")
+    p.add_argument("--defenders", nargs="+", required=True,
+                   help="directories of self-play runs, or scripted settings: still, chase@0.5, keeper+chase@1")
+    p.add_argument("--episodes", type=int, default=32, help="episodes per attacker run and defender member (32)")
+    p.add_argument("--seed", type=int, default=0, help="changes every run's episode starts (0)")
+    p.add_argument("--out", type=Path, help="a directory for crossplay.md, .csv, _pairs.csv and .png")
+    args = p.parse_args(argv)
+    from config_error import ConfigError
+    from curriculum.run_dir import RunDirError
+    try:
+        if args.episodes < 1:
+            raise ConfigError(f"--episodes {args.episodes}: must be >= 1")
+        runs = [r for r in find_runs(args.attackers) if r.status == "finished"]
+        if not runs:
+            raise CompareError(f"no finished runs in {', '.join(args.attackers)}")
+        label_conditions(runs)
+        runs.sort(key=lambda r: (r.condition, r.config.get("seed")))
+        groups = defender_groups(args.defenders)
+        pairs, cache = [], {}
+        for r in runs:
+            for name, members in groups.items():
+                for member in members:
+                    rate = play(r.path, member, args.episodes, args.seed, cache)
+                    pairs.append({"attackers": r.condition, "attacker_run": str(r.path), "seed": r.config.get("seed"),
+                                  "defenders": name, "defender": str(member[1]) if member[0] == "learned" else name,
+                                  "episodes": args.episodes, "success_rate": rate})
+                print(f"{r.path.name} vs {name}: {np.mean([q['success_rate'] for q in pairs[-len(members):]]):.3f}",
+                      file=sys.stderr)
+    except (CompareError, ConfigError, RunDirError) as e:
+        print(f"crossplay: error: {e}", file=sys.stderr)
+        return 2
+    rows, cols = list(dict.fromkeys(r.condition for r in runs)), list(groups)
+    cells = []
+    for a in rows:
+        for d in cols:
+            per_run = [np.mean([q["success_rate"] for q in pairs if q["attacker_run"] == run and q["defenders"] == d])
+                       for run in dict.fromkeys(q["attacker_run"] for q in pairs if q["attackers"] == a)]
+            lo, hi = bootstrap_ci(per_run)
+            cells.append({"attackers": a, "defenders": d, "success": float(np.mean(per_run)), "ci_low": lo, "ci_high": hi,
+                          "attacker_runs": len(per_run), "defender_members": len(groups[d]), "episodes": args.episodes})
+    cell = {(c["attackers"], c["defenders"]): c for c in cells}
+    text = ("Attackers' success (rows) against each defender group (columns): mean over the row's runs "
+            f"[95% bootstrap CI over them], {args.episodes} episodes per run and member.\n\n"
+            f"| attackers | runs | {' | '.join(cols)} | mean |\n|---|---|{'---|' * (len(cols) + 1)}\n")
+    for a in rows:
+        line = [f"{cell[a, d]['success']:.3f} [{cell[a, d]['ci_low']:.2f}, {cell[a, d]['ci_high']:.2f}]" for d in cols]
+        text += (f"| {a} | {cell[a, cols[0]]['attacker_runs']} | {' | '.join(line)} | "
+                 f"{np.mean([cell[a, d]['success'] for d in cols]):.3f} |\n")
+    print(text, end="")
+    if args.out:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "crossplay.md").write_text(text)
+        write_csv(args.out / "crossplay.csv", CELL_COLUMNS, cells)
+        write_csv(args.out / "crossplay_pairs.csv", PAIR_COLUMNS, pairs)
+        heat_map(cells, rows, cols, args.out / "crossplay.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
