@@ -11,6 +11,12 @@ directory in a temporary folder (its env_steps / wall_seconds from summary.json)
 share of stepping alone at the same N measured just before and after it.
 
     python benchmarks/throughput.py --sizes 32 --episodes 1200 --agents reinforce,ppo
+
+With --selfplay, 2v2 also runs each agent with learned defenders (env.opponents=learn: both
+teams learn, the away learner's acting and updates included) against stepping alone with learned
+defenders (their observations computed, fresh random actions for both teams each step). Every
+stepping reference draws fresh random actions each step, as a run moves the walkers (a held
+action tangles them and flatters the ratio).
 """
 from __future__ import annotations
 
@@ -52,11 +58,14 @@ def composer_rate(cfg, seconds):
 
 
 def batch_rate(cfg, n, threads, seconds):
+    """Stepping alone: fresh random actions each step (learned defenders too, from their own obs)."""
     env = BatchVecEnv(cfg, n, 0, nthread=threads)
     env.reset()
     rng = np.random.default_rng(0)
-    actions = rng.uniform(-1, 1, (n, 2, 3))
-    return timed(lambda: env.step(actions), seconds, n)
+    if env.learned:
+        return timed(lambda: env.step(rng.uniform(-1, 1, (n, 2, 3)), rng.uniform(-1, 1, (n, cfg.defenders, 3))),
+                     seconds, n)
+    return timed(lambda: env.step(rng.uniform(-1, 1, (n, 2, 3))), seconds, n)
 
 
 def raw_rate(cfg, n, threads, seconds):
@@ -89,6 +98,7 @@ def main():
     p.add_argument("--agents", default="reinforce,ppo")
     p.add_argument("--bf16", action="store_true", help="also measure each agent with agent.bf16=true")
     p.add_argument("--defenders", default="0,1,2")
+    p.add_argument("--selfplay", action="store_true", help="2v2: also each agent with learned defenders")
     args = p.parse_args()
     torch.set_num_threads(1)
     sizes = [int(s) for s in args.sizes.split(",")]
@@ -106,13 +116,16 @@ def main():
             bat = batch_rate(cfg, n, args.threads, args.seconds)
             print(f"| {name} | raw mj_step (ceiling) | {n} | {raw:.0f} | {raw / comp:.1f} | 100 |")
             print(f"| {name} | batch + obs + events | {n} | {bat:.0f} | {bat / comp:.1f} | {100 * bat / raw:.0f} |")
+        variants = [(bf16, False) for bf16 in ([False, True] if args.bf16 else [False])]
+        variants += [(False, True)] if args.selfplay and d == 2 else []
         for agent in args.agents.split(","):
-            for bf16 in ([False, True] if args.bf16 else [False]):
-                before = batch_rate(cfg, args.train_envs, args.threads, args.seconds)
+            for bf16, selfplay in variants:
+                ref = EnvConfig(defenders=d, opponents="learn") if selfplay else cfg
+                before = batch_rate(ref, args.train_envs, args.threads, args.seconds)
                 tr = training_rate(d, args.train_envs, args.threads, args.episodes, agent,
-                                   ["agent.bf16=true"] if bf16 else [])
-                alone = (before + batch_rate(cfg, args.train_envs, args.threads, args.seconds)) / 2
-                label = f"python run.py ({agent}{', bf16' if bf16 else ''})"
+                                   (["agent.bf16=true"] if bf16 else []) + (["env.opponents=learn"] if selfplay else []))
+                alone = (before + batch_rate(ref, args.train_envs, args.threads, args.seconds)) / 2
+                label = f"python run.py ({agent}{', bf16' if bf16 else ''}{', self-play' if selfplay else ''})"
                 print(f"| {name} | batch + obs + events | {args.train_envs} | {alone:.0f} | {alone / comp:.1f} | "
                       f"(stepping alone, before and after) |")
                 print(f"| {name} | {label} | {args.train_envs} | {tr:.0f} | {tr / comp:.1f} | "
