@@ -41,6 +41,8 @@ def finished_jobs(sweep: Path):
      {("env3", "progress", "none")}),
     ("curricula_env3", ["seed=0", "curriculum.episodes_scale=0.0001"],
      {("env3", "shaped", "three_stage_rehearsal"), ("env3", "shaped", "mixture"), ("env3", "shaped", "learning_progress")}),
+    ("selfplay_env3", ["seed=0", "curriculum.episodes_scale=0.0002", "opponent.team_change=2"],
+     {("env4", "shaped", c) for c in ("cones_only", "none", "selfplay", "to_selfplay")}),
 ])
 def test_each_study_composes_and_runs_end_to_end_at_a_tiny_budget(study, extra, conditions, tmp_path):
     sweep = tmp_path / study
@@ -64,7 +66,7 @@ def test_the_full_study_configs_sweep_five_seeds_per_condition():
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         for study, swept in (("paper_env1", {"agent"}), ("paper_env2", {"agent", "reward"}),
                              ("paper_env3", {"agent", "curriculum"}), ("curricula_env3", {"curriculum"}),
-                             ("paper_env3_progress", {"curriculum"})):
+                             ("selfplay_env3", {"curriculum"}), ("paper_env3_progress", {"curriculum"})):
             cfg = compose(config_name="config", overrides=[f"+experiment={study}"], return_hydra_config=True)
             params = cfg.hydra.sweeper.params
             assert params.seed == "range(5)"
