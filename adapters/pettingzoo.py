@@ -74,6 +74,9 @@ class SoccerParallelEnv(ParallelEnv):
         self.render_mode = render_mode
         self.agents = []
         self.scenario = ComposerScenario(self.cfg, 0)
+        if any(s.name == "saved" for slots in self.scenario.team.slots for s in slots):
+            raise ConfigError("opponents 'saved' is a run's checkpoint that run.py plays; here give 'learn' "
+                              "and play the defenders as agents")
         self.learned = self.scenario.team.learned  # opponents="learn": the defenders are agents
         self.defenders = [f"defender_{k}" for k in range(self.cfg.defenders)] if self.learned else []
         self.possible_agents = [f"attacker_{i}" for i in range(2)] + self.defenders

@@ -27,6 +27,7 @@ opponent:                 # the away learner, for tasks whose env.opponents is l
   sampler: uniform        # uniform | pfsp, or {name: pfsp, weighting: squared|variance, floor: 0.0, games: 128}
   elo_k: 16.0             # the Elo step of ratings.csv
   anchors: []             # finished runs whose attackers every evaluation plays the defender learner against (eval.csv defended_<name>)
+  saved: null             # a finished self-play run whose defenders play tasks of opponent `saved` (frozen)
 eval:
   every: 500              # training episodes between evaluations on the final task; 0 = off
   episodes: 32

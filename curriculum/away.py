@@ -54,6 +54,7 @@ class OpponentConfig:
     # fixed attackers every evaluation plays the defender learner against: finished runs' directories
     # (a path, or {name: ..., run: path}); eval.csv's defended_<name> is the defenders' win rate
     anchors: List[Any] = field(default_factory=list)
+    saved: Optional[str] = None  # the finished self-play run whose defenders play tasks of opponent `saved`
 
 
 def away_agent_config(attackers: Dict[str, Any], away: Dict[str, Any]):
@@ -117,6 +118,25 @@ def anchor_attackers(cfg: OpponentConfig, attacker_layout: dict) -> list:
             raise ConfigError(f"{where}: a second anchor named {name!r}; give it another `name`")
         out.append((name, agent))
     return out
+
+
+def saved_team(cfg: OpponentConfig, defenders: int, history: bool):
+    """The defenders of opponent.saved for stages of `defenders` saved defenders: its away agent.
+    ConfigError or RunDirError names what does not fit."""
+    from curriculum.evaluation import saved_defenders
+    if cfg.saved is None:
+        raise ConfigError("env.opponents saved plays a finished self-play run's defenders: give opponent.saved=<run dir>")
+    try:
+        theirs, count, agent = saved_defenders(Path(str(cfg.saved)))
+    except (ConfigError, RunDirError) as e:
+        raise type(e)(f"opponent.saved: {e}") from None
+    if theirs.env.history_obs != history:
+        raise ConfigError(f"opponent.saved: {cfg.saved}'s defenders observe with history_obs {theirs.env.history_obs}, "
+                          f"and this run's have {history}; give a run with the same env.history_obs")
+    if count != defenders and not getattr(agent.cfg, "shared_policy", False):
+        raise ConfigError(f"opponent.saved: {cfg.saved}'s away learner played {count} defenders with a network "
+                          f"each, and the stages give it {defenders}")
+    return agent
 
 
 class AwayTeam:

@@ -20,7 +20,7 @@ from tqdm import tqdm
 from agents import Transition, make_agent
 from agents.base import Agent
 from config_error import ConfigError
-from curriculum.away import AwayTeam, anchor_attackers
+from curriculum.away import AwayTeam, anchor_attackers, saved_team
 from curriculum.evaluation import panel, play_episodes
 from curriculum.experiment import ExperimentConfig
 from curriculum.promotion import Promotion
@@ -29,7 +29,7 @@ from curriculum import checkpoint as checkpoints, provenance
 from curriculum.run_dir import CsvLog, RunDirError, read_rows, write_json
 from curriculum.samplers import SAMPLERS, column_kinds
 from curriculum.scores import EpisodeScores
-from curriculum.stages import learned_count, planned_episodes, scaled_stages, stage_sampler, stage_tasks
+from curriculum.stages import external, learned_count, planned_episodes, scaled_stages, stage_sampler, stage_tasks
 from curriculum.stop import Stopped, StopSignals
 from envs import layout, make_vec_env
 from envs.config import model_config
@@ -107,8 +107,12 @@ class Orchestrator:
         self.terms = sorted({t for r in self.stage_rewards for t in r.names})
         self.task_names = list(dict.fromkeys(t.name for o in own for t in o))
         # opponent=learn: per stage, how many defenders the away learner plays (0: none)
-        self.learned = [learned_count(tasks, f"curriculum.stages.{n}") for tasks, (n, _) in zip(self.stage_tasks, self.stages)]
-        self.away_columns = ["attackers", "opponent", "away_return"] if any(self.learned) else []
+        # per stage: who plays the defenders from their own observations (learn: the away learner,
+        # saved: opponent.saved's defenders; None: scripted) and how many
+        self.kinds = [external(tasks, f"curriculum.stages.{n}") for tasks, (n, _) in zip(self.stage_tasks, self.stages)]
+        self.learned = [count if kind == "learn" else 0 for kind, count in self.kinds]
+        self.external = any(kind for kind, _ in self.kinds)
+        self.away_columns = ["attackers", "opponent", "away_return"] if self.external else []
         self.columns = (["episode", "stage", "stage_name", "stage_episode", "task", "env_steps", "length",
                          "success", "return", "extrinsic", "shaping"] + self.away_columns + [f"r_{t}" for t in self.terms]
                         + ["touched_0", "touched_1", "goal", "own_goal", "ball_out", "timeout", "sim_seconds", "wall_seconds"])
@@ -126,7 +130,15 @@ class Orchestrator:
             raise ConfigError("opponent.anchors: the final task's defenders are scripted; anchors play the "
                               "defender learner, so the final task needs env.opponents=learn")
         self.anchors = [] if self.away is None else anchor_attackers(cfg.opponent, self.layout)
-        self.labels = None if self.away is None else [  # metrics.csv's `opponent`, per stage and task
+        saved = {count for kind, count in self.kinds if kind == "saved"}
+        if cfg.opponent.saved is not None and not saved:
+            raise ConfigError(f"opponent.saved={cfg.opponent.saved}: no task plays opponent `saved`; "
+                              "give a stage env.opponents: saved, or drop opponent.saved")
+        self.saved = None if not saved else saved_team(cfg.opponent, max(saved), cfg.env.history_obs)
+        self.saved_rng = np.random.default_rng([cfg.seed, 47])  # the saved defenders' sampled actions
+        eval_kind = external([self.eval_task], "the final task")[0]
+        self.eval_away = {"learn": None if self.away is None else self.away.agent, "saved": self.saved}.get(eval_kind)
+        self.labels = None if not self.external else [  # metrics.csv's `opponent`, per stage and task
             [label(resolve(t.env.opponents, t.env.opponent_speed, t.env.defenders, t.env.max_defenders))
              for t in tasks] for tasks in self.stage_tasks]
         for name, stage in self.stages:
@@ -145,6 +157,8 @@ class Orchestrator:
             self.agent.load_state_dict(checkpoint["agent"])
             if self.away is not None:
                 self.away.load_state_dict(checkpoint["away"])
+            if self.saved is not None:
+                self.saved_rng.bit_generator.state = checkpoint["saved_rng"]
             self.state = checkpoint["progress"]
             if checkpoint["mid_stage"]:
                 if checkpoint["env"] is None:
@@ -230,6 +244,7 @@ class Orchestrator:
         scores = None if not sampler.uses_scores else EpisodeScores(
             n, self.stage_envs[si].max_steps, sampler.gamma, sampler.gae_lambda)
         away = self.away if self.learned[si] else None  # the away learner plays this stage's defenders
+        saved = self.saved if self.kinds[si][0] == "saved" else None  # or a finished run's, frozen
         if self.resume_point is not None:
             ck, self.resume_point = self.resume_point, None
             env.load_state_dict(ck["env"])
@@ -267,11 +282,13 @@ class Orchestrator:
             learns = away is None or away.learns("attackers")  # with scripted defenders the attackers always learn
             actions = self.agent.act(obs) if learns else away.play("attackers", obs)
             values = None if scores is None else self.agent.values(obs)
-            if away is None:
-                next_obs, ev, final_obs = env.step(actions)
-            else:
+            if away is not None:
                 away_actions = away.act(away_obs)
                 next_obs, ev, final_obs = env.step(actions, away_actions)
+            elif saved is not None:
+                next_obs, ev, final_obs = env.step(actions, saved.policy(away_obs, greedy=False, rng=self.saved_rng))
+            else:
+                next_obs, ev, final_obs = env.step(actions)
             per_term = reward(ev)
             st["env_steps"] += n
             st["sim_seconds"] += n * dt
@@ -282,6 +299,9 @@ class Orchestrator:
                 away_reward = away.reward(reward.extrinsic(per_term))
                 away_stats = away.step(away_obs, away_actions, away_reward, ev, env.away_final_obs)
                 away_acc += away_reward
+                away_obs = env.away_obs
+            elif saved is not None:  # their return, as the away learner's would be
+                away_acc -= reward.extrinsic(per_term)
                 away_obs = env.away_obs
             acc += per_term
             if scores is not None:
@@ -296,9 +316,9 @@ class Orchestrator:
                 task, success = int(ev.task[i]), bool(ev.success[i])
                 score = None if scores is None else scores.finish(  # bootstrapped if cut by the time limit
                     i, int(length[i]), 0.0 if ev.terminated[i] else float(self.agent.values(final_obs[i:i + 1])[0]))
-                if self.away is None:
+                if not self.external:
                     who = None
-                elif away is None:  # a stage of scripted defenders in a self-play run
+                elif away is None:  # scripted or saved defenders in a self-play run
                     who = ("attackers", self.labels[si][task], away_acc[i])
                 else:
                     who = (*away.playing(i), away_acc[i])
@@ -432,7 +452,7 @@ class Orchestrator:
             members[member] = play_episodes(self.agent, env, cfg.sim, cfg.eval.episodes,
                                             10_000_019 + cfg.seed * 1000 + k, cfg.eval.greedy,
                                             np.random.default_rng([cfg.seed, k, 17]), self.eval_reward,
-                                            away=None if self.away is None else self.away.agent)
+                                            away=self.eval_away)
         success, ret, length = (np.mean([m[j].mean() for m in members.values()]) for j in range(3))
         final = si == len(self.stages) - 1
         rate = float(success.mean())
@@ -478,6 +498,7 @@ class Orchestrator:
             "obs": obs, "acc": acc, "length": length, "promotion": None if promo is None else promo.state_dict(),
             "mid_stage": env is not None,
             **({} if self.away is None else {"away": self.away.state_dict()}),
+            **({} if self.saved is None else {"saved_rng": self.saved_rng.bit_generator.state}),
             **({} if away is None or away[0] is None else {"away_obs": away[0], "away_acc": away[1]}),
             **({} if sampler is None else {
                 "sampler": sampler.state_dict(), "draw_rng": draw_rng.bit_generator.state}),

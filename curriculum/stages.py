@@ -144,12 +144,14 @@ def same_model(tasks: list, where: str) -> None:
                           f"{', '.join(k for k in ENV_TASK_KEYS if k != 'name')}; env.{e} differs") from None
 
 
-def learned_count(tasks: list, where: str) -> int:
-    """How many defenders the away learner plays in these tasks (a stage's, rehearsed ones
-    included), 0 when no defender's opponent is `learn`. Every environment of a stage hands the
-    learner a step, so a stage's tasks are all learned or all scripted, with every slot alike."""
+def external(tasks: list, where: str) -> tuple:
+    """(kind, count) for these tasks (a stage's, rehearsed ones included): kind is the opponent
+    run.py plays their defenders with from the defenders' own observations (`learn`: the away
+    learner, `saved`: a finished run's), None for scripted ones; count how many defenders it
+    plays. Every environment of a stage hands that player a step, so a stage's tasks are all of
+    one kind, with every slot alike and one defender count."""
     from opponents import resolve
-    learned = {}
+    learned, names = {}, set()
     for t in tasks:
         slots = resolve(t.env.opponents, t.env.opponent_speed, t.env.defenders, t.env.max_defenders, where)
         kinds = {s.learned for s in slots}
@@ -157,15 +159,24 @@ def learned_count(tasks: list, where: str) -> int:
             raise ConfigError(f"{where}: task {t.name!r} has learned and scripted defenders; `learn` plays "
                               "every defender of a task (give env.opponents: learn)")
         learned[t.name] = (True in kinds, t.env.defenders)
+        names |= {s.name for s in slots if s.learned}
     if len({k for k, _ in learned.values()}) > 1:
         which = ", ".join(n for n, (k, _) in learned.items() if k)
         raise ConfigError(f"{where}: tasks {which} have learned defenders and the others scripted ones; "
                           "a stage's tasks (rehearsed ones included) are all `learn` or none")
+    if len(names) > 1:
+        raise ConfigError(f"{where}: `learn` and `saved` defenders in one stage; a stage plays one of them")
     counts = {d for k, d in learned.values() if k}
     if len(counts) > 1:
         raise ConfigError(f"{where}: learned defenders in tasks of {sorted(counts)} defenders; in one stage "
                           "the away learner plays one defender count")
-    return counts.pop() if counts else 0
+    return (names.pop(), counts.pop()) if names else (None, 0)
+
+
+def learned_count(tasks: list, where: str) -> int:
+    """How many defenders the away learner (`learn`) plays in these tasks; 0: none."""
+    kind, count = external(tasks, where)
+    return count if kind == "learn" else 0
 
 
 def learned_counts(cfg: CurriculumConfig, base: EnvConfig) -> list:

@@ -26,7 +26,7 @@ class Opponent:
     doc: str
     options: Dict[str, Tuple[Any, Tuple[float, float]]] = field(default_factory=dict)
     moves: bool = True  # false: zero actions, so the backends skip it (still)
-    learned: bool = False  # true: a second learner plays it (learn); fn is never called
+    learned: bool = False  # true: run.py plays it from the defenders' observations (learn, saved); fn is never called
 
 
 OPPONENTS: Dict[str, Opponent] = {}
@@ -109,8 +109,8 @@ def label(slots: Tuple[Slot, ...]) -> str:
     """A short name for a set of defenders, e.g. 'keeper+chase@1' or 'still'."""
     if not slots or not any(s.moves for s in slots):
         return "still"
-    if all(s.learned for s in slots):
-        return "learn"
+    if all(s.learned for s in slots):  # learn or saved: played from the defenders' own observations
+        return slots[0].name
     speeds = {s.opts["speed"] for s in slots}
     names = slots[0].name if len({s.name for s in slots}) == 1 else "+".join(s.name for s in slots)
     return f"{names}@{speeds.pop():g}" if len(speeds) == 1 else "+".join(f"{s.name}@{s.opts['speed']:g}" for s in slots)

@@ -175,6 +175,9 @@ def test_kill_9_during_self_play_resumes_row_for_row(tmp_path):
     (["opponent.sampler={name:pfsp,weighting:cubic}"], "opponent.sampler.weighting='cubic': must be one of squared, variance"),
     (["opponent.sampler={name:uniform,floor:0.1}"], "opponent.sampler.floor: not an option of sampler 'uniform'"),
     (["opponent.elo_k=0"], "opponent.elo_k=0.0: must be a number > 0"),
+    (["env.opponents=saved"], "env.opponents saved plays a finished self-play run's defenders: give opponent.saved"),
+    (["opponent.saved=runs/nowhere"], "opponent.saved=runs/nowhere: no task plays opponent `saved`"),
+    (["env.opponents=saved", "opponent.saved=runs/nowhere"], "opponent.saved: runs/nowhere: no such run directory"),
 ])
 def test_bad_self_play_options_are_one_line_and_exit_2(override, needle, tmp_path):
     res = run([*SELFPLAY, *override, f"hydra.run.dir={tmp_path / 'bad'}"])
@@ -320,3 +323,38 @@ def test_crossplay_plays_every_attacker_run_against_every_defender_member_and_re
                         (["--defenders", "chase", "--episodes", "0"], "--episodes 0: must be >= 1")):
         res = run(["results.crossplay", "--attackers", str(sp), *bad], script="-m")
         assert res.returncode == 2 and needle in res.stderr, res.stderr[-1500:]
+
+
+def test_a_finished_runs_defenders_play_a_stage_frozen_and_the_run_resumes_row_for_row(tmp_path):
+    """cones -> a finished self-play run's defenders (saved) -> learned defenders, killed in the saved stage."""
+    import os
+    import subprocess
+    import sys
+    from curriculum.away import OpponentConfig, saved_team
+    from curriculum.checkpoint import read
+    first = tmp_path / "first"
+    assert run([*SELFPLAY, "curriculum.stages.train.episodes=8", f"hydra.run.dir={first}"]).returncode == 0
+    agent = saved_team(OpponentConfig(saved=str(first)), 2, True)  # its away learner's last weights
+    away = read(first / "checkpoints" / "last.pt", "test")["away"]["agent"]["actor"]
+    assert all(torch.equal(v, agent.actor.state_dict()[k]) for k, v in away.items())
+    staged = [*(a for a in SELFPLAY if not a.startswith("curriculum")), "curriculum=to_selfplay", "curriculum.episodes_scale=0.002", "curriculum.stages.scripted.env.opponents=saved",
+              f"opponent.saved={first}"]
+    ref, out = tmp_path / "ref", tmp_path / "killed"
+    res = run([*staged, f"hydra.run.dir={ref}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    metrics = rows(ref / "metrics.csv")
+    by_stage = {}
+    for r in metrics:
+        by_stage.setdefault(r["stage_name"], set()).add((r["attackers"], r["opponent"]))
+    assert by_stage["no_defenders"] == {("attackers", "still")} and by_stage["scripted"] == {("attackers", "saved")}
+    assert by_stage["selfplay"] == {("attackers", "defenders")}
+    for r in metrics:  # the saved defenders' return is minus the attackers' extrinsic one, as the learner's
+        if r["stage_name"] in ("scripted", "selfplay"):
+            assert float(r["away_return"]) == pytest.approx(-float(r["extrinsic"]))
+    proc = subprocess.Popen([sys.executable, "run.py", *staged, f"hydra.run.dir={out}"], cwd=ROOT,
+                            env={**os.environ, "MUJOCO_GL": "disable"}, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    kill_when(proc, out / "checkpoints" / "last.pt", lambda st: st["mid_stage"] and st["progress"]["stage"] == 2)
+    assert not (out / "summary.json").exists()
+    assert run([f"resume={out}"]).returncode == 0
+    for name in ("metrics.csv", "eval.csv", "updates.csv", "away_updates.csv"):
+        assert rows(out / name) == rows(ref / name), name
