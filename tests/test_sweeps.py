@@ -257,7 +257,7 @@ def test_every_sampler_and_pruner_named_in_the_config_builds_and_runs():
     assert isinstance(halving, optuna.pruners.SuccessiveHalvingPruner)
 
 
-@pytest.mark.parametrize("preset", ["shaping", "stage_lengths", "thresholds", "reinforce", "ppo"])
+@pytest.mark.parametrize("preset", ["shaping", "stage_lengths", "stage_lengths_hyperband", "thresholds", "reinforce", "ppo"])
 def test_each_search_preset_selects_the_sweeper_and_searches_keys_the_config_has(preset):
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
@@ -304,3 +304,42 @@ def test_stage_lengths_trials_each_play_the_whole_budget_whatever_their_caps_and
     splits = [[s["episodes"] for s in json.loads(p.read_text())] for p in sorted(tmp_path.glob("trial_*/stages.json"))]
     assert len(splits) == 3 and all(sum(s) == 30 and len(s) == 3 for s in splits), splits
     assert len({tuple(s) for s in splits}) > 1, splits  # the caps differ between trials
+
+
+def test_the_hyperband_preset_prunes_trials_whose_evaluations_trail_at_its_rungs(tmp_path):
+    """search=stage_lengths_hyperband's pruner, as the sweeper builds it from the preset, on a real
+    Optuna study told evaluations every 500 episodes, as trials report them (sweeps/trial_link.py)."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    import importlib
+    from sweeps.study import make_pruner
+    importlib.import_module("run")
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["search=stage_lengths_hyperband"], return_hydra_config=True)
+        median = compose(config_name="config", overrides=["search=stage_lengths"], return_hydra_config=True)
+    spec = OmegaConf.to_container(cfg.hydra.sweeper.pruner)
+    assert spec["name"] == "hyperband" and median.hydra.sweeper.pruner.name == "median"
+    assert cfg.hydra.sweeper.params == median.hydra.sweeper.params  # the same search space
+    study = optuna.create_study(direction="maximize", pruner=make_pruner(spec), study_name=cfg.hydra.sweeper.study_name,
+                                storage=open_storage(str(tmp_path / "hb.journal")))
+
+    def trial(success):
+        t = study.ask()
+        for episode in range(500, 15001, 500):
+            t.report(success(episode), episode)
+            if t.should_prune():
+                study.tell(t, state=TrialState.PRUNED)
+                return episode
+        study.tell(t, success(15000))
+
+    assert [trial(lambda e, k=k: 0.3 + 0.01 * k + e / 1e5) for k in range(12)] == [None] * 12  # none trails yet
+    trailing = [trial(lambda e: 0.0) for _ in range(6)]
+    assert all(step in (1000, 3000, 9000) for step in trailing), trailing  # each at a rung of its bracket
+    assert [trial(lambda e: 0.9) for _ in range(3)] == [None] * 3
+    # and the preset runs as a sweep (its trials too short to reach a rung)
+    res = run(["-m", "search=stage_lengths_hyperband", "hydra.sweeper.n_trials=2", "curriculum.episodes_scale=0.002",
+               "env.time_limit=0.5", "sim.num_envs=4", "eval.every=10", "eval.episodes=2", "progress=false",
+               f"hydra.sweep.dir={tmp_path / 'sweep'}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert len(trials(tmp_path / "sweep" / "optuna.journal", "stage_lengths_hyperband")) == 2
