@@ -18,7 +18,7 @@ progress: true
 resume: null              # a run directory to continue: python run.py resume=runs/<date>/<time>
 opponent:                 # the away learner, for tasks whose env.opponents is learn (curriculum/away.py)
   agent: {}               # its agent config: keys over the attackers' (agent); {}: the same learner
-  reward: zero_sum        # minus the attackers' extrinsic reward, every step
+  reward: zero_sum        # minus the attackers' extrinsic reward, every step; or {terms: {goal: {weight: -10}, ...}}
   schedule: simultaneous  # simultaneous | alternate (one team learns at a time)
   team_change: 1000       # alternate: training episodes before the learning team swaps
   latest_ratio: 1.0       # alternate: the frozen team plays its latest policy with this probability, else a snapshot

@@ -7,8 +7,10 @@ opponent is `learn`, from the defenders' own observations (envs/layout.py, away_
 `opponent.agent` is the away team's agent config: keys set there (added with Hydra's `+`) override
 the attackers' own (`agent`), so by default both sides learn with the same settings; naming
 another agent (`+opponent.agent.name=reinforce`) starts from that agent's own defaults instead. Its reward is
-zero-sum: each step, minus the attackers' extrinsic reward (a counted goal is -10 for the
-defenders), so shaping the attackers never pays the defenders.
+zero-sum by default: each step, minus the attackers' extrinsic reward (a counted goal is -10 for
+the defenders), so shaping the attackers never pays the defenders; or reward terms of its own
+(rewards/terms.py, computed from the same events: `opponent.reward={terms: {goal: {weight: -10},
+ball_out: {weight: 1}}}`).
 
 Schedules: `simultaneous`, both teams learn every step; `alternate`, one team learns for
 `team_change` training episodes while the other plays its current policy frozen (sampled, no
@@ -34,6 +36,7 @@ from curriculum.run_dir import RunDirError
 from curriculum.pool import POOL_SAMPLERS, TEAMS, Pool, player_id, pool_sampler
 from curriculum.ratings import Elo
 from envs import layout
+from rewards import Reward, RewardConfig
 
 SCHEDULES = ("simultaneous", "alternate")
 REWARDS = ("zero_sum",)
@@ -43,7 +46,7 @@ REWARDS = ("zero_sum",)
 class OpponentConfig:
     # the away team's agent: keys over the attackers' agent config ({}: the same learner)
     agent: Dict[str, Any] = field(default_factory=dict)
-    reward: str = "zero_sum"  # zero_sum: minus the attackers' extrinsic reward, every step
+    reward: Any = "zero_sum"  # zero_sum: minus the attackers' extrinsic reward, every step; or {terms: {...}}
     schedule: str = "simultaneous"  # simultaneous | alternate
     team_change: int = 1000  # alternate: training episodes before the learning team swaps
     latest_ratio: float = 1.0  # alternate: the frozen team plays its latest policy with this probability, else a snapshot
@@ -70,8 +73,7 @@ def away_agent_config(attackers: Dict[str, Any], away: Dict[str, Any]):
 def validate_opponent(cfg: OpponentConfig) -> None:
     if cfg.schedule not in SCHEDULES:
         raise ConfigError(f"opponent.schedule={cfg.schedule!r}: allowed {', '.join(SCHEDULES)}")
-    if cfg.reward not in REWARDS:
-        raise ConfigError(f"opponent.reward={cfg.reward!r}: allowed {', '.join(REWARDS)}")
+    AwayReward(cfg.reward)
     if isinstance(cfg.team_change, bool) or not isinstance(cfg.team_change, int) or cfg.team_change < 1:
         raise ConfigError(f"opponent.team_change={cfg.team_change!r}: must be a whole number of episodes >= 1")
     if not isinstance(cfg.latest_ratio, (int, float)) or isinstance(cfg.latest_ratio, bool) \
@@ -90,6 +92,31 @@ def validate_opponent(cfg: OpponentConfig) -> None:
     name = (cfg.agent or {}).get("name")
     if name is not None and name not in AGENTS:
         raise ConfigError(f"opponent.agent.name={name!r}: allowed {', '.join(sorted(AGENTS))}")
+
+
+class AwayReward:
+    """The defenders' reward each step: zero_sum (minus the attackers' extrinsic reward), or
+    weighted reward terms of their own from the same events ({terms: {<term>: {weight: w}}})."""
+
+    def __init__(self, spec):
+        self.terms = None
+        if hasattr(spec, "items"):
+            spec = dict(spec.items())
+            unknown = sorted(set(spec) - {"terms"})
+            if unknown or not spec.get("terms"):
+                raise ConfigError(f"opponent.reward: {'unknown key ' + unknown[0] if unknown else 'no terms'}; "
+                                  "give zero_sum or {terms: {<term>: {weight: w}, ...}}")
+            terms = {k: dict(v.items()) if hasattr(v, "items") else v for k, v in spec["terms"].items()}
+            try:
+                self.terms = Reward(RewardConfig(name="away", terms=terms))
+            except ConfigError as e:
+                raise ConfigError(str(e).replace("reward.terms", "opponent.reward.terms", 1)) from None
+        elif spec not in REWARDS:
+            raise ConfigError(f"opponent.reward={spec!r}: allowed {', '.join(REWARDS)}, or {{terms: {{...}}}}")
+
+    def __call__(self, extrinsic: np.ndarray, ev) -> np.ndarray:
+        """(N,) the defenders' step reward from the attackers' extrinsic reward and the step's events."""
+        return -extrinsic if self.terms is None else self.terms(ev).sum(1)
 
 
 def anchor_attackers(cfg: OpponentConfig, attacker_layout: dict) -> list:
@@ -272,10 +299,6 @@ class AwayTeam:
             return None
         return self.agent.step(Transition(obs, actions, reward, ev.terminated, ev.timeout, final_obs))
 
-    @staticmethod
-    def reward(extrinsic: np.ndarray) -> np.ndarray:
-        """zero_sum: the defenders are paid minus what the attackers' task pays them."""
-        return -extrinsic
 
     def state_dict(self) -> dict:
         return {"agent": self.agent.state_dict(), "schedule": {**self.state, "updates": dict(self.state["updates"])},

@@ -20,7 +20,7 @@ from tqdm import tqdm
 from agents import Transition, make_agent
 from agents.base import Agent
 from config_error import ConfigError
-from curriculum.away import AwayTeam, anchor_attackers, saved_team
+from curriculum.away import AwayReward, AwayTeam, anchor_attackers, saved_team
 from curriculum.evaluation import panel, play_episodes
 from curriculum.experiment import ExperimentConfig
 from curriculum.promotion import Promotion
@@ -135,6 +135,7 @@ class Orchestrator:
             raise ConfigError(f"opponent.saved={cfg.opponent.saved}: no task plays opponent `saved`; "
                               "give a stage env.opponents: saved, or drop opponent.saved")
         self.saved = None if not saved else saved_team(cfg.opponent, max(saved), cfg.env.history_obs)
+        self.away_reward = AwayReward(cfg.opponent.reward)  # the defenders' step reward (learn, saved)
         self.saved_rng = np.random.default_rng([cfg.seed, 47])  # the saved defenders' sampled actions
         eval_kind = external([self.eval_task], "the final task")[0]
         self.eval_away = {"learn": None if self.away is None else self.away.agent, "saved": self.saved}.get(eval_kind)
@@ -296,12 +297,12 @@ class Orchestrator:
                                                                        ev.timeout, final_obs))
             away_stats = None
             if away is not None:
-                away_reward = away.reward(reward.extrinsic(per_term))
+                away_reward = self.away_reward(reward.extrinsic(per_term), ev)
                 away_stats = away.step(away_obs, away_actions, away_reward, ev, env.away_final_obs)
                 away_acc += away_reward
                 away_obs = env.away_obs
             elif saved is not None:  # their return, as the away learner's would be
-                away_acc -= reward.extrinsic(per_term)
+                away_acc += self.away_reward(reward.extrinsic(per_term), ev)
                 away_obs = env.away_obs
             acc += per_term
             if scores is not None:

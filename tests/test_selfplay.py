@@ -9,7 +9,7 @@ import torch
 from envs import layout
 from envs.batch_backend import BatchVecEnv
 from envs.composer_backend import ComposerVecEnv
-from curriculum.away import AwayTeam, OpponentConfig
+from curriculum.away import AwayReward, AwayTeam, OpponentConfig
 from curriculum.pool import Pool, pfsp
 from curriculum.ratings import Elo
 from rewards import Reward, RewardConfig, TaskRewards
@@ -88,9 +88,11 @@ def test_zero_sum_the_defenders_returns_are_minus_the_attackers_extrinsic_return
         _, ev, _ = env.step(np.tile(np.array(FORWARD), (2, 2, 1)), np.zeros((2, 2, 3)))
         per_term = reward(ev)
         ext += reward.extrinsic(per_term)
-        away += AwayTeam.reward(reward.extrinsic(per_term))
+        away += AwayReward("zero_sum")(reward.extrinsic(per_term), ev)
+        own = AwayReward({"terms": {"goal": {"weight": -10.0}, "ball_out": {"weight": 1.0}}})(reward.extrinsic(per_term), ev)
+        np.testing.assert_array_equal(own, -10.0 * ev.goal + 1.0 * ev.ball_out)
         goals += int(ev.goal.sum())
-        assert (AwayTeam.reward(reward.extrinsic(per_term))[ev.goal] == -10.0).all()
+        assert (AwayReward("zero_sum")(reward.extrinsic(per_term), ev)[ev.goal] == -10.0).all()
     assert goals > 0 and np.allclose(away, -ext) and (away < 0).any()
     # a whole run: every episode's row pays the defenders minus the attackers' extrinsic return
     out = tmp_path / "zero_sum"
@@ -164,6 +166,8 @@ def test_kill_9_during_self_play_resumes_row_for_row(tmp_path):
     (["opponent.schedule=sometimes"], "opponent.schedule='sometimes': allowed simultaneous, alternate"),
     (["opponent.team_change=0"], "opponent.team_change=0: must be a whole number of episodes >= 1"),
     (["opponent.reward=shaped"], "opponent.reward='shaped': allowed zero_sum"),
+    (["opponent.reward={terms:{kick:{weight:1}}}"], "opponent.reward.terms.kick: unknown term"),
+    (["opponent.reward={weights:{goal:1}}"], "opponent.reward: unknown key weights"),
     (["+opponent.agent.bogus=1"], "opponent.agent.bogus: not an option of agent 'ppo'"),
     (["+opponent.agent.name=sac"], "opponent.agent.name='sac': allowed"),
     (["env.opponents=[learn,chase]"], "has learned and scripted defenders"),
@@ -358,3 +362,13 @@ def test_a_finished_runs_defenders_play_a_stage_frozen_and_the_run_resumes_row_f
     assert run([f"resume={out}"]).returncode == 0
     for name in ("metrics.csv", "eval.csv", "updates.csv", "away_updates.csv"):
         assert rows(out / name) == rows(ref / name), name
+
+
+def test_the_defenders_reward_from_terms_of_their_own_pays_each_episode_its_events(tmp_path):
+    out = tmp_path / "terms"
+    res = run([*SELFPLAY, "env.time_limit=3.0", "opponent.reward={terms:{goal:{weight:-10},step:{weight:0.01}}}",
+               f"hydra.run.dir={out}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    for r in rows(out / "metrics.csv"):  # a goal ends its episode: at most one, plus a cent a step
+        want = -10 * int(r["goal"]) + 0.01 * int(r["length"])
+        assert float(r["away_return"]) == pytest.approx(want), r
