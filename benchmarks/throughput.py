@@ -5,7 +5,7 @@
 Prints, for 2v0, 2v1 and 2v2 at the default decision rate: composer control steps/s
 (1 env); the batch backend's control steps/s summed over N environments (observations
 and events included); raw mujoco.batch stepping of the same compiled model (the
-substeps of a control step, nothing else) as the ceiling; and training env-steps/s of
+substeps of a control step in one call, fresh random attacker controls, nothing else) as the ceiling; and training env-steps/s of
 each agent as users get it: `python run.py` itself, in a subprocess, with a run
 directory in a temporary folder (its env_steps / wall_seconds from summary.json), as a
 share of stepping alone at the same N measured just before and after it.
@@ -69,10 +69,16 @@ def batch_rate(cfg, n, threads, seconds):
 
 
 def raw_rate(cfg, n, threads, seconds):
+    """The ceiling: mujoco.batch stepping a control step's substeps in one call, the attackers'
+    controls set to fresh random actions each control step (as a run moves them), nothing else."""
     env = BatchVecEnv(cfg, n, 0, nthread=threads)
     env.reset()
-    substeps = cfg.substeps
-    return timed(lambda: [env.batch.step(nstep=1) for _ in range(substeps)], seconds, n)
+    rng, substeps = np.random.default_rng(0), cfg.substeps
+
+    def step():
+        env.ctrl[:, env.act_idx] = rng.uniform(-1, 1, (n, len(env.act_idx)))
+        env.batch.step(nstep=substeps)
+    return timed(step, seconds, n)
 
 
 def training_rate(defenders: int, n: int, threads: int, episodes: int, agent: str, extra=()) -> float:
@@ -122,14 +128,18 @@ def main():
             for bf16, selfplay in variants:
                 ref = EnvConfig(defenders=d, opponents="learn") if selfplay else cfg
                 before = batch_rate(ref, args.train_envs, args.threads, args.seconds)
+                raw_before = raw_rate(cfg, args.train_envs, args.threads, args.seconds)
                 tr = training_rate(d, args.train_envs, args.threads, args.episodes, agent,
                                    (["agent.bf16=true"] if bf16 else []) + (["env.opponents=learn"] if selfplay else []))
                 alone = (before + batch_rate(ref, args.train_envs, args.threads, args.seconds)) / 2
+                raw = (raw_before + raw_rate(cfg, args.train_envs, args.threads, args.seconds)) / 2
                 label = f"python run.py ({agent}{', bf16' if bf16 else ''}{', self-play' if selfplay else ''})"
                 print(f"| {name} | batch + obs + events | {args.train_envs} | {alone:.0f} | {alone / comp:.1f} | "
                       f"(stepping alone, before and after) |")
+                print(f"| {name} | raw mj_step (ceiling) | {args.train_envs} | {raw:.0f} | {raw / comp:.1f} | "
+                      f"(before and after) |")
                 print(f"| {name} | {label} | {args.train_envs} | {tr:.0f} | {tr / comp:.1f} | "
-                      f"{100 * tr / alone:.0f}% of stepping alone |")
+                      f"{100 * tr / alone:.0f}% of stepping alone, {100 * tr / raw:.0f}% of raw |")
         sys.stdout.flush()
 
 
