@@ -3,7 +3,9 @@
 For every run directory below SRC (a sweep or study dir), DST/<the run's path below SRC>/
 gets .hydra/config.yaml (and overrides.yaml), summary.json, stages.json, eval.csv, provenance.json, rerun.json,
 trial.json if any, and metrics.csv, updates.csv and curriculum.csv gzip-compressed (compare.py reads
-the .gz files as they are). Logs are left out. Runs without a
+the .gz files as they are). An Optuna sweep's own files at SRC go to DST too: optuna_best.json, and
+its study storage optuna.journal gzip-compressed (python -m results.optuna_report reads the .gz).
+Logs are left out. Runs without a
 summary.json (still running or killed) are copied too, so a table of a study in
 progress says which jobs are unfinished; run it again to refresh. Every file is
 written to a temporary file and renamed, so a publish killed midway leaves no half file.
@@ -75,6 +77,10 @@ def publish(src: Path, dst: Path, resumable: bool = False, store: Path = None) -
         for name in COMPRESS:
             if (run / name).exists():
                 write_atomic(out / f"{name}.gz", gzipped(run / name))
+    if (src / "optuna_best.json").exists():  # a sweep's study: its best trials and its storage
+        write_atomic(dst / "optuna_best.json", (src / "optuna_best.json").read_bytes())
+    if (src / "optuna.journal").exists():
+        write_atomic(dst / "optuna.journal.gz", gzipped(src / "optuna.journal"))
     return runs
 
 

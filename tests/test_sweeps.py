@@ -343,3 +343,39 @@ def test_the_hyperband_preset_prunes_trials_whose_evaluations_trail_at_its_rungs
                f"hydra.sweep.dir={tmp_path / 'sweep'}"])
     assert res.returncode == 0, res.stderr[-2000:]
     assert len(trials(tmp_path / "sweep" / "optuna.journal", "stage_lengths_hyperband")) == 2
+
+
+def test_the_optuna_report_draws_optunas_figures_and_lists_the_best_trials_from_a_published_journal(tmp_path):
+    """A sweep's study (a real journal storage), published with results.publish, read back."""
+    import gzip
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    sweep = tmp_path / "sweep"
+    study = optuna.create_study(study_name="demo", direction="maximize",
+                                storage=open_storage(str(sweep / "optuna.journal")))
+    study.optimize(lambda t: t.suggest_float("a", 0, 1) - abs(t.suggest_int("b", 1, 5) - 3) / 10, n_trials=10)
+    (sweep / "optuna_best.json").write_text("[]\n")
+    (sweep / "trial_0" / ".hydra").mkdir(parents=True)  # a run directory, for publish to find
+    (sweep / "trial_0" / ".hydra" / "config.yaml").write_text("seed: 0\n")
+    res = run(["results.publish", str(sweep), str(tmp_path / "pub")], script="-m")
+    assert res.returncode == 0, res.stderr
+    journal = tmp_path / "pub" / "optuna.journal.gz"
+    assert gzip.decompress(journal.read_bytes()) == (sweep / "optuna.journal").read_bytes()
+    assert (tmp_path / "pub" / "optuna_best.json").exists()
+    out = tmp_path / "report"
+    res = run(["results.optuna_report", str(journal), "--top", "3", "--out", str(out)], script="-m")
+    assert res.returncode == 0, res.stderr[-2000:]
+    best = sorted(study.trials, key=lambda t: -t.value)[:3]
+    table = (out / "best.md").read_text()
+    assert [int(line.split("|")[1]) for line in table.splitlines() if line.startswith("| ") and "trial" not in line] \
+        == [t.number for t in best]
+    assert "10 complete" in table and table in res.stdout
+    with open(out / "trials.csv") as f:
+        got = list(csv.DictReader(f))
+    assert [float(r["value"]) for r in got] == [t.value for t in study.trials] and "params_a" in got[0]
+    for name in ("history", "importances", "parallel", "slices"):
+        assert (out / f"{name}.png").stat().st_size > 5000, name
+    for bad, needle in (([str(tmp_path / "none.journal")], "no such file"),
+                        ([str(sweep / "optuna.journal"), "--study", "other"], "no study 'other'; it holds demo"),
+                        ([str(sweep / "optuna.journal"), "--top", "0"], "--top 0: must be >= 1")):
+        res = run(["results.optuna_report", *bad, "--out", str(out)], script="-m")
+        assert res.returncode == 2 and needle in res.stderr, res.stderr

@@ -1,0 +1,134 @@
+"""What Optuna shows about a search: its own figures, the best trials and every trial, from the
+study's storage (a sweep's optuna.journal, a published optuna.journal.gz, or an RDB URL).
+
+    python -m results.optuna_report runs/multirun/<date>/<time>/optuna.journal --out runs/optuna
+    python -m results.optuna_report docs/results/<search>/optuna.journal.gz --out docs/results/<search>/optuna
+    python -m results.optuna_report sqlite:///studies.db --study stage_lengths --top 10 --out runs/optuna
+
+Writes to --out: history.png (optimization history), importances.png (parameter importances,
+fANOVA), parallel.png (parallel coordinates), slices.png (one slice per parameter; the four with
+`optuna.visualization.matplotlib`), trials.csv (every trial's number, state, value, times, params_<key>
+and run directory), and best.md (the --top completed trials by value, with their
+parameters; also printed). The trials.csv is the study's export: `optuna-dashboard` or Optuna's
+CLI read the storage itself. With one study in the storage --study may be left out. A missing
+file, an unknown study (the message lists the storage's) or no completed trial is one error line
+and exit code 2; figures that need more trials than the study has (importances need 2 completed
+trials with a parameter that varies) are left out with a line saying so.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def unpacked(path: str) -> str:
+    """A published optuna.journal.gz as a journal file in a temporary directory (read-only use)."""
+    import gzip
+    import tempfile
+    out = Path(tempfile.mkdtemp(prefix="optuna_report_")) / "optuna.journal"
+    out.write_bytes(gzip.decompress(Path(path).read_bytes()))
+    return str(out)
+
+
+def figures(study, out: Path) -> list:
+    """Optuna's figures of study as PNGs in out; the names of those it could not draw, and why."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import optuna.visualization.matplotlib as vis
+    import warnings
+
+    skipped = []
+    for name, draw in (("history", vis.plot_optimization_history), ("importances", vis.plot_param_importances),
+                       ("parallel", vis.plot_parallel_coordinate), ("slices", vis.plot_slice)):
+        try:
+            with warnings.catch_warnings():  # optuna.visualization.matplotlib is "experimental"
+                warnings.simplefilter("ignore")
+                ax = draw(study)
+            fig = (ax.flat[0] if hasattr(ax, "flat") else ax).figure
+            fig.savefig(out / f"{name}.png", dpi=110, bbox_inches="tight")  # Optuna lays the figure out
+            plt.close(fig)
+        except (ValueError, RuntimeError, ZeroDivisionError) as e:  # too few trials for this figure
+            skipped.append(f"{name}: {e}")
+            plt.close("all")
+    return skipped
+
+
+def write_trials(study, path: Path) -> None:
+    """Every trial: number, state, value, start and end, seconds, each parameter (params_<key>),
+    its run directory (run_dir), one row each, as Optuna's trials_dataframe without pandas."""
+    import csv
+    trials = study.get_trials(deepcopy=False)
+    keys = sorted({k for t in trials for k in t.params})
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["number", "state", "value", "datetime_start", "datetime_complete", "duration_s",
+                    *(f"params_{k}" for k in keys), "run_dir"])
+        for t in trials:
+            seconds = (t.datetime_complete - t.datetime_start).total_seconds() if t.datetime_complete else ""
+            w.writerow([t.number, t.state.name, "" if t.value is None else t.value, t.datetime_start or "",
+                        t.datetime_complete or "", seconds, *(t.params.get(k, "") for k in keys),
+                        t.user_attrs.get("run_dir", "")])
+
+
+def best_table(study, top: int) -> str:
+    from optuna.trial import TrialState
+    done = [t for t in study.get_trials(deepcopy=False) if t.state == TrialState.COMPLETE]
+    done.sort(key=lambda t: t.value, reverse=study.direction.name == "MAXIMIZE")
+    keys = sorted({k for t in done for k in t.params})
+    states = {}
+    for t in study.get_trials(deepcopy=False):
+        states[t.state.name.lower()] = states.get(t.state.name.lower(), 0) + 1
+    text = (f"Study `{study.study_name}` ({study.direction.name.lower()}): "
+            + ", ".join(f"{n} {s}" for s, n in sorted(states.items())) + f"; the best {min(top, len(done))}:\n\n"
+            f"| trial | value | {' | '.join(keys)} |\n|---|---|{'---|' * len(keys)}\n")
+    for t in done[:top]:
+        cells = [f"{t.params[k]:.4g}" if isinstance(t.params.get(k), float) else str(t.params.get(k, "")) for k in keys]
+        text += f"| {t.number} | {t.value:.4f} | {' | '.join(cells)} |\n"
+    return text
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m results.optuna_report", description=__doc__.splitlines()[0])
+    p.add_argument("storage", help="a sweep's optuna.journal, or an RDB URL (sqlite:///..., postgresql://...)")
+    p.add_argument("--study", help="the study's name (default: the storage's only study)")
+    p.add_argument("--top", type=int, default=5, help="best completed trials in best.md (5)")
+    p.add_argument("--out", type=Path, required=True, help="a directory for the figures, trials.csv and best.md")
+    args = p.parse_args(argv)
+    import optuna
+    from optuna.trial import TrialState
+
+    from config_error import ConfigError
+    from sweeps.study import is_url, open_storage
+    try:
+        if not is_url(args.storage) and not Path(args.storage).is_file():
+            raise ConfigError(f"{args.storage}: no such file (give a sweep's optuna.journal or an RDB URL)")
+        if args.top < 1:
+            raise ConfigError(f"--top {args.top}: must be >= 1")
+        storage = open_storage(unpacked(args.storage) if args.storage.endswith(".gz") else args.storage)
+        names = [s.study_name for s in optuna.get_all_study_summaries(storage)]
+        name = args.study if args.study is not None else (names[0] if len(names) == 1 else None)
+        if name not in names:
+            raise ConfigError(f"{args.storage}: " + (f"no study {args.study!r}" if args.study else "several studies")
+                              + f"; it holds {', '.join(names) or 'none'} (give --study)")
+        study = optuna.load_study(study_name=name, storage=storage)
+        if len(study.directions) > 1:
+            raise ConfigError(f"study {name!r} has {len(study.directions)} objectives; this reads single-objective studies")
+        if not study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)):
+            raise ConfigError(f"study {name!r} has no completed trial yet")
+    except ConfigError as e:
+        print(f"optuna_report: error: {e}", file=sys.stderr)
+        return 2
+    args.out.mkdir(parents=True, exist_ok=True)
+    write_trials(study, args.out / "trials.csv")
+    text = best_table(study, args.top)
+    (args.out / "best.md").write_text(text)
+    print(text, end="")
+    for line in figures(study, args.out):
+        print(f"left out {line}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
