@@ -121,27 +121,7 @@ class Orchestrator:
         self.agent = make_agent(cfg.agent, spec.dim, cfg.sim.num_envs, seed=cfg.seed, obs_spec=spec)
         self.agent.update_threads = cfg.sim.nthread
         self.layout = checkpoints.layout_of(cfg.env.max_defenders, cfg.env.history_obs)
-        self.away = None if not any(self.learned) else AwayTeam(
-            cfg.opponent, cfg.agent, max(self.learned), cfg.sim.num_envs, cfg.env.history_obs,
-            seed=cfg.seed + 100_003, threads=cfg.sim.nthread, attackers=self.agent, run_dir=self.run_dir,
-            make_attacker=lambda: make_agent(cfg.agent, spec.dim, cfg.sim.num_envs, seed=cfg.seed, obs_spec=spec),
-            attacker_layout=self.layout)
-        if cfg.opponent.anchors and not learned_count([self.eval_task], "the final task"):
-            raise ConfigError("opponent.anchors: the final task's defenders are scripted; anchors play the "
-                              "defender learner, so the final task needs env.opponents=learn")
-        self.anchors = [] if self.away is None else anchor_attackers(cfg.opponent, self.layout)
-        saved = {count for kind, count in self.kinds if kind == "saved"}
-        if cfg.opponent.saved is not None and not saved:
-            raise ConfigError(f"opponent.saved={cfg.opponent.saved}: no task plays opponent `saved`; "
-                              "give a stage env.opponents: saved, or drop opponent.saved")
-        self.saved = None if not saved else saved_team(cfg.opponent, max(saved), cfg.env.history_obs)
-        self.away_reward = AwayReward(cfg.opponent.reward)  # the defenders' step reward (learn, saved)
-        self.saved_rng = np.random.default_rng([cfg.seed, 47])  # the saved defenders' sampled actions
-        eval_kind = external([self.eval_task], "the final task")[0]
-        self.eval_away = {"learn": None if self.away is None else self.away.agent, "saved": self.saved}.get(eval_kind)
-        self.labels = None if not self.external else [  # metrics.csv's `opponent`, per stage and task
-            [label(resolve(t.env.opponents, t.env.opponent_speed, t.env.defenders, t.env.max_defenders))
-             for t in tasks] for tasks in self.stage_tasks]
+        self._set_up_opponents(cfg, spec)
         for name, stage in self.stages:
             sampler = stage_sampler(stage, f"curriculum.stages.{name}")[0]
             if SAMPLERS[sampler].uses_scores and type(self.agent).values is Agent.values:
@@ -194,6 +174,33 @@ class Orchestrator:
                                for f in ("metrics.csv", "eval.csv", "updates.csv", "curriculum.csv")))
         self.planned = planned_episodes(cfg.curriculum)
         self.progress = Progress(cfg.progress, self.planned, self.state["episodes"])
+
+
+    def _set_up_opponents(self, cfg, spec) -> None:
+        """Who plays the defenders that act from their own observations: the away learner (its
+        pools and ratings, the anchors it is read against), a finished run's saved defenders, and
+        their reward; metrics.csv's opponent labels."""
+        self.away = None if not any(self.learned) else AwayTeam(
+            cfg.opponent, cfg.agent, max(self.learned), cfg.sim.num_envs, cfg.env.history_obs,
+            seed=cfg.seed + 100_003, threads=cfg.sim.nthread, attackers=self.agent, run_dir=self.run_dir,
+            make_attacker=lambda: make_agent(cfg.agent, spec.dim, cfg.sim.num_envs, seed=cfg.seed, obs_spec=spec),
+            attacker_layout=self.layout)
+        if cfg.opponent.anchors and not learned_count([self.eval_task], "the final task"):
+            raise ConfigError("opponent.anchors: the final task's defenders are scripted; anchors play the "
+                              "defender learner, so the final task needs env.opponents=learn")
+        self.anchors = [] if self.away is None else anchor_attackers(cfg.opponent, self.layout)
+        saved = {count for kind, count in self.kinds if kind == "saved"}
+        if cfg.opponent.saved is not None and not saved:
+            raise ConfigError(f"opponent.saved={cfg.opponent.saved}: no task plays opponent `saved`; "
+                              "give a stage env.opponents: saved, or drop opponent.saved")
+        self.saved = None if not saved else saved_team(cfg.opponent, max(saved), cfg.env.history_obs)
+        self.away_reward = AwayReward(cfg.opponent.reward)  # the defenders' step reward (learn, saved)
+        self.saved_rng = np.random.default_rng([cfg.seed, 47])  # the saved defenders' sampled actions
+        eval_kind = external([self.eval_task], "the final task")[0]
+        self.eval_away = {"learn": None if self.away is None else self.away.agent, "saved": self.saved}.get(eval_kind)
+        self.labels = None if not self.external else [  # metrics.csv's `opponent`, per stage and task
+            [label(resolve(t.env.opponents, t.env.opponent_speed, t.env.defenders, t.env.max_defenders))
+             for t in tasks] for tasks in self.stage_tasks]
 
     # --- the run ------------------------------------------------------------------
     def run(self) -> dict:
