@@ -22,13 +22,25 @@ import sys
 from pathlib import Path
 
 
-def unpacked(path: str) -> str:
-    """A published optuna.journal.gz as a journal file in a temporary directory (read-only use)."""
+def read_storage(storage: str, url: bool):
+    """The study storage to read: an RDB URL, a journal file, or a published optuna.journal.gz
+    (unpacked into a temporary directory). Only read: nothing is written to it."""
     import gzip
     import tempfile
-    out = Path(tempfile.mkdtemp(prefix="optuna_report_")) / "optuna.journal"
-    out.write_bytes(gzip.decompress(Path(path).read_bytes()))
-    return str(out)
+
+    import optuna
+    from optuna.storages.journal import JournalFileBackend
+    from config_error import ConfigError
+    if url:
+        try:
+            return optuna.storages.RDBStorage(storage)
+        except Exception as e:  # a bad URL, a missing driver, no server: sqlalchemy raises several types
+            raise ConfigError(f"{storage}: cannot open the database ({type(e).__name__})") from None
+    if storage.endswith(".gz"):
+        out = Path(tempfile.mkdtemp(prefix="optuna_report_")) / "optuna.journal"
+        out.write_bytes(gzip.decompress(Path(storage).read_bytes()))
+        storage = str(out)
+    return optuna.storages.JournalStorage(JournalFileBackend(storage))
 
 
 def figures(study, out: Path) -> list:
@@ -100,13 +112,13 @@ def main(argv=None) -> int:
     from optuna.trial import TrialState
 
     from config_error import ConfigError
-    from sweeps.study import is_url, open_storage
     try:
-        if not is_url(args.storage) and not Path(args.storage).is_file():
+        url = "://" in args.storage
+        if not url and not Path(args.storage).is_file():
             raise ConfigError(f"{args.storage}: no such file (give a sweep's optuna.journal or an RDB URL)")
         if args.top < 1:
             raise ConfigError(f"--top {args.top}: must be >= 1")
-        storage = open_storage(unpacked(args.storage) if args.storage.endswith(".gz") else args.storage)
+        storage = read_storage(args.storage, url)
         names = [s.study_name for s in optuna.get_all_study_summaries(storage)]
         name = args.study if args.study is not None else (names[0] if len(names) == 1 else None)
         if name not in names:

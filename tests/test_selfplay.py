@@ -27,6 +27,18 @@ POOLED = [*SELFPLAY, "curriculum.stages.train.episodes=40", "opponent.schedule=a
           "opponent.latest_ratio=0.3", "opponent.snapshot_every=1", "opponent.window=3", "opponent.sampler=pfsp"]
 
 
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    """Finished runs the anchor, cross-play and saved-defender tests read: two self-play seeds
+    (sp/0, sp/1) and one run against cones (still), 8 episodes each, once per test process."""
+    root = tmp_path_factory.mktemp("finished")
+    res = run(["-m", *SELFPLAY, "curriculum.stages.train.episodes=8", "seed=0,1", f"hydra.sweep.dir={root / 'sp'}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    res = run([*SELFPLAY, "env.opponents=still", "curriculum.stages.train.episodes=8", f"hydra.run.dir={root / 'still'}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    return root
+
+
 def rows(path):
     with open(path) as f:
         return [{k: v for k, v in r.items() if k != "wall_seconds"} for r in csv.DictReader(f)]
@@ -276,10 +288,8 @@ def test_the_frozen_team_plays_its_latest_at_latest_ratio_else_a_snapshot_by_the
                                                                          else f"defenders#{team.who[0]}")
 
 
-def test_anchors_play_the_defender_learner_against_a_finished_runs_attackers_each_evaluation(tmp_path):
-    still = tmp_path / "still"
-    res = run([*SELFPLAY, "env.opponents=still", "curriculum.stages.train.episodes=8", f"hydra.run.dir={still}"])
-    assert res.returncode == 0, res.stderr[-2000:]
+def test_anchors_play_the_defender_learner_against_a_finished_runs_attackers_each_evaluation(tmp_path, finished):
+    still = finished / "still"
     out = tmp_path / "anchored"
     res = run([*SELFPLAY, f"opponent.anchors=[{still},{{name:again,run:{still}}}]", f"hydra.run.dir={out}"])
     assert res.returncode == 0, res.stderr[-2000:]
@@ -300,10 +310,8 @@ def test_anchors_play_the_defender_learner_against_a_finished_runs_attackers_eac
         assert not (tmp_path / "bad" / "metrics.csv").exists()
 
 
-def test_crossplay_plays_every_attacker_run_against_every_defender_member_and_refuses_bad_ones(tmp_path):
-    sp = tmp_path / "sp"
-    res = run(["-m", *SELFPLAY, "curriculum.stages.train.episodes=8", "seed=0,1", f"hydra.sweep.dir={sp}"])
-    assert res.returncode == 0, res.stderr[-2000:]
+def test_crossplay_plays_every_attacker_run_against_every_defender_member_and_refuses_bad_ones(tmp_path, finished):
+    sp = finished / "sp"
     out = tmp_path / "cp"
     res = run(["results.crossplay", "--attackers", str(sp), "--defenders", str(sp), "still", "keeper+chase@0.5",
                "--episodes", "3", "--out", str(out)], script="-m")
@@ -318,9 +326,7 @@ def test_crossplay_plays_every_attacker_run_against_every_defender_member_and_re
         assert float(c["ci_low"]) <= float(c["success"]) <= float(c["ci_high"]) and c["attacker_runs"] == "2"
     assert "| attackers | runs | sp | still | keeper+chase@0.5 | mean |" in (out / "crossplay.md").read_text()
     assert (out / "crossplay.png").stat().st_size > 1000
-    still = tmp_path / "still"
-    assert run([*SELFPLAY, "env.opponents=still", "curriculum.stages.train.episodes=4",
-                f"hydra.run.dir={still}"]).returncode == 0
+    still = finished / "still"
     for bad, needle in ((["--defenders", str(still)], "no stage of its curriculum has learned defenders"),
                         (["--defenders", "kicker@1"], "'kicker' is neither a directory nor a scripted opponent"),
                         (["--defenders", "chase@fast"], "the speed after @ must be a number"),
@@ -329,19 +335,18 @@ def test_crossplay_plays_every_attacker_run_against_every_defender_member_and_re
         assert res.returncode == 2 and needle in res.stderr, res.stderr[-1500:]
 
 
-def test_a_finished_runs_defenders_play_a_stage_frozen_and_the_run_resumes_row_for_row(tmp_path):
+def test_a_finished_runs_defenders_play_a_stage_frozen_and_the_run_resumes_row_for_row(tmp_path, finished):
     """cones -> a finished self-play run's defenders (saved) -> learned defenders, killed in the saved stage."""
     import os
     import subprocess
     import sys
     from curriculum.away import OpponentConfig, saved_team
     from curriculum.checkpoint import read
-    first = tmp_path / "first"
-    assert run([*SELFPLAY, "curriculum.stages.train.episodes=8", f"hydra.run.dir={first}"]).returncode == 0
+    first = finished / "sp" / "0"
     agent = saved_team(OpponentConfig(saved=str(first)), 2, True)  # its away learner's last weights
     away = read(first / "checkpoints" / "last.pt", "test")["away"]["agent"]["actor"]
     assert all(torch.equal(v, agent.actor.state_dict()[k]) for k, v in away.items())
-    staged = [*(a for a in SELFPLAY if not a.startswith("curriculum")), "curriculum=to_selfplay", "curriculum.episodes_scale=0.002", "curriculum.stages.scripted.env.opponents=saved",
+    staged = [*(a for a in SELFPLAY if not a.startswith("curriculum")), "curriculum=to_selfplay", "curriculum.episodes_scale=0.0012", "curriculum.stages.scripted.env.opponents=saved",
               f"opponent.saved={first}"]
     ref, out = tmp_path / "ref", tmp_path / "killed"
     res = run([*staged, f"hydra.run.dir={ref}"])
