@@ -367,6 +367,10 @@ def test_a_finished_runs_defenders_play_a_stage_frozen_and_the_run_resumes_row_f
     assert run([f"resume={out}"]).returncode == 0
     for name in ("metrics.csv", "eval.csv", "updates.csv", "away_updates.csv"):
         assert rows(out / name) == rows(ref / name), name
+    # defenders whose observation layout does not fit: one line, exit 2, nothing written
+    res = run([*staged, "env.history_obs=false", f"hydra.run.dir={tmp_path / 'bad'}"])
+    assert res.returncode == 2 and "observe with history_obs True, and this run's have False" in res.stderr, res.stderr
+    assert not (tmp_path / "bad" / "metrics.csv").exists()
 
 
 def test_the_defenders_reward_from_terms_of_their_own_pays_each_episode_its_events(tmp_path):
