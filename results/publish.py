@@ -2,8 +2,8 @@
 
 For every run directory below SRC (a sweep or study dir), DST/<the run's path below SRC>/
 gets .hydra/config.yaml (and overrides.yaml), summary.json, stages.json, eval.csv, provenance.json, rerun.json,
-trial.json if any, and metrics.csv, updates.csv and curriculum.csv gzip-compressed (compare.py reads
-the .gz files as they are). An Optuna sweep's own files at SRC go to DST too: optuna_best.json, and
+trial.json if any, and metrics.csv, updates.csv, curriculum.csv (and a self-play run's away_updates.csv
+and ratings.csv) gzip-compressed (compare.py reads the .gz files as they are). An Optuna sweep's own files at SRC go to DST too: optuna_best.json, and
 its study storage optuna.journal gzip-compressed (python -m results.optuna_report reads the .gz).
 Logs are left out. Runs without a
 summary.json (still running or killed) are copied too, so a table of a study in
@@ -32,7 +32,7 @@ from results.load import run_dirs
 
 COPY = (".hydra/config.yaml", ".hydra/overrides.yaml", "summary.json", "stages.json", "eval.csv", "trial.json",
         "provenance.json", "rerun.json")  # what made each run, and (a rerun) its source
-COMPRESS = ("metrics.csv", "updates.csv", "curriculum.csv")
+COMPRESS = ("metrics.csv", "updates.csv", "curriculum.csv", "away_updates.csv", "ratings.csv")  # the last two: self-play
 
 
 def gzipped(path: Path) -> bytes:
