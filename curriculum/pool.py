@@ -29,9 +29,9 @@ from typing import Callable, Dict, List
 import numpy as np
 import torch
 
-from config_error import ConfigError
 from curriculum import checkpoint as checkpoints
 from curriculum.run_dir import RunDirError, write_atomic
+from curriculum.samplers import checked_sampler
 
 TEAMS = ("attackers", "defenders")
 WEIGHTINGS = {"squared": lambda w: (1.0 - w) ** 2, "variance": lambda w: w * (1.0 - w)}
@@ -67,18 +67,8 @@ POOL_SAMPLERS: Dict[str, tuple] = {
 
 def pool_sampler(spec) -> tuple:
     """(name, options with defaults) of opponent.sampler, checked."""
-    spec = {"name": spec} if isinstance(spec, str) else dict(spec or {})
-    name = spec.pop("name", None)
-    if name not in POOL_SAMPLERS:
-        raise ConfigError(f"opponent.sampler={name!r}: unknown sampler; allowed: {', '.join(POOL_SAMPLERS)}")
-    allowed = POOL_SAMPLERS[name][1]
-    for key, value in spec.items():
-        if key not in allowed:
-            listed = ", ".join(["name", *allowed]) if allowed else "name (it has no options)"
-            raise ConfigError(f"opponent.sampler.{key}: not an option of sampler {name!r}; its options: {listed}")
-        if not allowed[key][1](value):
-            raise ConfigError(f"opponent.sampler.{key}={value!r}: must be {allowed[key][2]}")
-    return name, {k: spec.get(k, d) for k, (d, _, _) in allowed.items()}
+    name, given = checked_sampler(spec, "opponent", {n: opts for n, (_, opts) in POOL_SAMPLERS.items()})
+    return name, {k: given.get(k, d) for k, (d, _, _) in POOL_SAMPLERS[name][1].items()}
 
 
 def player_id(team: str, k: int) -> str:

@@ -269,11 +269,18 @@ def column_kinds() -> list:
 
 def sampler_options(spec, where: str):
     """(name, options) of a stage's `sampler` (a name or a mapping with `name`), checked."""
-    spec = {"name": spec} if isinstance(spec, str) else dict(spec)
+    return checked_sampler(spec, where, {n: cls.options for n, cls in SAMPLERS.items()})
+
+
+def checked_sampler(spec, where: str, known: Dict[str, Dict[str, tuple]]):
+    """(name, the options given) of `<where>.sampler` (a name or a mapping with `name`), checked
+    against known: sampler name -> {option: (default, test of a value, what is allowed)}; also
+    the opponents' snapshot samplers (curriculum/pool.py)."""
+    spec = {"name": spec} if isinstance(spec, str) else dict(spec or {})
     name = spec.pop("name", None)
-    if name not in SAMPLERS:
-        raise ConfigError(f"{where}.sampler={name!r}: unknown sampler; allowed: {', '.join(SAMPLERS)}")
-    allowed = SAMPLERS[name].options
+    if name not in known:
+        raise ConfigError(f"{where}.sampler={name!r}: unknown sampler; allowed: {', '.join(known)}")
+    allowed = known[name]
     for key, value in spec.items():
         if key not in allowed:
             listed = ", ".join(["name", *allowed]) if allowed else "name (it has no options)"

@@ -75,13 +75,14 @@ def defender_groups(entries) -> dict:
     return groups
 
 
-def play(attacker_run: Path, member, episodes: int, seed: int, defenders_cache: dict) -> float:
-    """The attackers of attacker_run against one defender member: their success rate."""
+def play(attacker_run: Path, attackers: tuple, member, episodes: int, seed: int, defenders_cache: dict) -> float:
+    """The attackers of attacker_run (its config and agent, from saved_policy) against one
+    defender member: their success rate."""
     from config_error import ConfigError
-    from curriculum.evaluation import final_task, play_episodes, saved_defenders, saved_policy
+    from curriculum.evaluation import final_task, play_episodes, saved_defenders
     from opponents import resolve
 
-    cfg, _, agent = saved_policy(attacker_run, defenders=0, opponents="still")
+    cfg, agent = attackers
     env = final_task(cfg).env
     kind, what = member
     away = None
@@ -133,6 +134,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, help="a directory for crossplay.md, .csv, _pairs.csv and .png")
     args = p.parse_args(argv)
     from config_error import ConfigError
+    from curriculum.evaluation import saved_policy
     from curriculum.run_dir import RunDirError
     try:
         if args.episodes < 1:
@@ -145,9 +147,10 @@ def main(argv=None) -> int:
         groups = defender_groups(args.defenders)
         pairs, cache = [], {}
         for r in runs:
+            cfg, _, agent = saved_policy(r.path, defenders=0, opponents="still")  # once per attacker run
             for name, members in groups.items():
                 for member in members:
-                    rate = play(r.path, member, args.episodes, args.seed, cache)
+                    rate = play(r.path, (cfg, agent), member, args.episodes, args.seed, cache)
                     pairs.append({"attackers": r.condition, "attacker_run": str(r.path), "seed": r.config.get("seed"),
                                   "defenders": name, "defender": str(member[1]) if member[0] == "learned" else name,
                                   "episodes": args.episodes, "success_rate": rate})
