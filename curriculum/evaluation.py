@@ -74,6 +74,25 @@ def panel(cfg) -> list:
     return out
 
 
+def _saved_run_config(run_dir: Path):
+    """A run directory's validated config; RunDirError when there is no such directory."""
+    from curriculum.experiment import saved_config, validate
+    from curriculum.run_dir import RunDirError
+    if not run_dir.is_dir():
+        raise RunDirError(f"{run_dir}: no such run directory")
+    return validate(saved_config(run_dir, str(run_dir)))
+
+
+def _last_checkpoint(run_dir: Path, cfg, hint: str = "") -> dict:
+    """run_dir's checkpoints/last.pt, read and checked against its config's observation layout."""
+    from curriculum.checkpoint import CHECKPOINT, layout_of, read as read_checkpoint
+    from curriculum.run_dir import RunDirError
+    if not (run_dir / CHECKPOINT).exists():
+        raise RunDirError(f"{run_dir}: no {CHECKPOINT} (results.publish drops finished runs' checkpoints; "
+                          f"use the study's own run directories{hint})")
+    return read_checkpoint(run_dir / CHECKPOINT, str(run_dir), layout_of(cfg.env.max_defenders, cfg.env.history_obs))
+
+
 def saved_policy(run_dir: Path, checkpoint: Path = None, defenders: int = None, opponents=None,
                  opponent_speed: float = None):
     """A run's config, the env its evaluations play (the final stage's last task, or with
@@ -82,25 +101,18 @@ def saved_policy(run_dir: Path, checkpoint: Path = None, defenders: int = None, 
     Bad input raises RunDirError or ConfigError with one line."""
     from agents import make_agent
     from config_error import ConfigError
-    from curriculum.checkpoint import CHECKPOINT, layout_of, read as read_checkpoint
-    from curriculum.experiment import saved_config, validate
-    from curriculum.run_dir import RunDirError
+    from curriculum.checkpoint import layout_of, read as read_checkpoint
     from curriculum.stages import stage_tasks
     from envs import layout
     from opponents import resolve
 
     run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        raise RunDirError(f"{run_dir}: no such run directory")
-    cfg = validate(saved_config(run_dir, str(run_dir)))
-    wanted = layout_of(cfg.env.max_defenders, cfg.env.history_obs)
+    cfg = _saved_run_config(run_dir)
     if checkpoint is None:
-        if not (run_dir / CHECKPOINT).exists():
-            raise RunDirError(f"{run_dir}: no {CHECKPOINT} (results.publish drops finished runs' checkpoints; "
-                              "use the study's own run directories, or give a checkpoint)")
-        state = read_checkpoint(run_dir / CHECKPOINT, str(run_dir), wanted)
+        state = _last_checkpoint(run_dir, cfg, ", or give a checkpoint")
     else:
-        state = read_checkpoint(Path(checkpoint), f"--checkpoint {checkpoint}", wanted)
+        state = read_checkpoint(Path(checkpoint), f"--checkpoint {checkpoint}",
+                                layout_of(cfg.env.max_defenders, cfg.env.history_obs))
     name, last = list(cfg.curriculum.stages.items())[-1]
     env = stage_tasks(cfg.env, last, name)[-1].env
     if defenders is not None:
@@ -126,23 +138,16 @@ def saved_defenders(run_dir: Path):
     from agents import make_agent
     from config_error import ConfigError
     from curriculum.away import away_agent_config
-    from curriculum.checkpoint import CHECKPOINT, layout_of, read as read_checkpoint
-    from curriculum.experiment import saved_config, validate
     from curriculum.run_dir import RunDirError
     from curriculum.stages import learned_counts
     from envs import layout
 
     run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        raise RunDirError(f"{run_dir}: no such run directory")
-    cfg = validate(saved_config(run_dir, str(run_dir)))
+    cfg = _saved_run_config(run_dir)
     count = max(learned_counts(cfg.curriculum, cfg.env))
     if not count:
         raise ConfigError(f"{run_dir}: no stage of its curriculum has learned defenders (opponent 'learn')")
-    if not (run_dir / CHECKPOINT).exists():
-        raise RunDirError(f"{run_dir}: no {CHECKPOINT} (results.publish drops finished runs' checkpoints; "
-                          "use the study's own run directories)")
-    state = read_checkpoint(run_dir / CHECKPOINT, str(run_dir), layout_of(cfg.env.max_defenders, cfg.env.history_obs))
+    state = _last_checkpoint(run_dir, cfg)
     if "away" not in state:
         raise RunDirError(f"{run_dir}: its checkpoint holds no away learner")
     spec = layout.away_spec(cfg.env.history_obs)
