@@ -34,6 +34,7 @@ from curriculum.run_dir import RunDirError, write_atomic
 from curriculum.samplers import checked_sampler
 
 TEAMS = ("attackers", "defenders")
+DIR = "pool"  # below the run directory
 WEIGHTINGS = {"squared": lambda w: (1.0 - w) ** 2, "variance": lambda w: w * (1.0 - w)}
 UNSEEN = 0.5  # a snapshot's win rate before it has played
 
@@ -80,7 +81,7 @@ class Pool:
     """One team's snapshots: ids in the window, their players, and the results against them."""
 
     def __init__(self, team: str, run_dir: Path, window: int, games: int, make_player: Callable):
-        self.team, self.dir, self.window = team, Path(run_dir) / "pool", window
+        self.team, self.dir, self.window = team, Path(run_dir) / DIR, window
         self.make_player = make_player
         self.ids: List[int] = []  # in the window, oldest first
         self.taken = 0  # snapshots ever taken (the next id is taken + 1)

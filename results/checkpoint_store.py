@@ -1,8 +1,8 @@
 """Where a running study's checkpoints go when it is published: not into main's history.
 
-`results.publish --resumable` puts unfinished runs' checkpoints/last.pt in a store keyed by
-the published path (docs/results/<study>/<run>/checkpoints/last.pt); `results.restore` takes
-them back. Two kinds of store:
+`results.publish --resumable` puts unfinished runs' checkpoints/last.pt (and a self-play run's
+pool/ snapshots) in a store keyed by the published path (docs/results/<study>/<run>/checkpoints/last.pt);
+`results.restore` takes them back. Two kinds of store:
 
 - a git ref (the default, `refs/stepwise/checkpoints` of the repository that holds the published
   directory): one parentless commit holding every study's current checkpoints, replaced at each
@@ -19,7 +19,7 @@ import os
 import subprocess
 import tempfile
 from pathlib import Path
-from typing import Dict, Optional
+from typing import Dict, List, Optional
 
 REF = "refs/stepwise/checkpoints"
 LOCAL = ".stepwise-checkpoints"  # the store beside a published directory that is in no repository
@@ -50,13 +50,12 @@ class Store:
                 self.root = Path(_git(near, "rev-parse", "--show-toplevel").decode().strip())
             except (StoreError, FileNotFoundError):  # no repository: a directory beside the published one
                 self.directory = published.parent / LOCAL
-        self.base = published
+        self.top = self.root if self.root is not None else published.parent  # keys are relative to it
         self._listing = None  # the ref's files, listed once per store until replace() changes them
 
     def key(self, path: Path) -> str:
         """path (below the published directory) as the store's key."""
-        top = self.root if self.root is not None else self.base.parent
-        return str(Path(path).resolve().relative_to(top))
+        return str(Path(path).resolve().relative_to(self.top))
 
     def _ref_files(self) -> Dict[str, str]:
         """key -> blob id of every file the ref holds (none before the first publish)."""
@@ -82,8 +81,9 @@ class Store:
         pre = self.key(prefix).rstrip("/") + "/"
         size = sum(src.stat().st_size for src in files.values())
         if self.directory is not None:
-            for old in (self.directory / pre).rglob("last.pt") if (self.directory / pre).exists() else []:
-                if old not in {self.directory / self.key(p) for p in files}:
+            new = {self.directory / self.key(p) for p in files}
+            for old in (self.directory / pre).rglob("*") if (self.directory / pre).exists() else []:
+                if old.is_file() and old not in new:
                     old.unlink()
             for dst, src in files.items():
                 out = self.directory / self.key(dst)
@@ -108,8 +108,18 @@ class Store:
         self._listing = None
         return size
 
+    def below(self, folder: Path) -> List[Path]:
+        """The published paths of the files stored below folder (a published path), sorted."""
+        pre = self.key(folder).rstrip("/") + "/"
+        if self.directory is not None:
+            found = sorted(str(f.relative_to(self.directory)) for f in (self.directory / pre).rglob("*")
+                           if f.is_file()) if (self.directory / pre).exists() else []
+        else:
+            found = sorted(k for k in self._ref_files() if k.startswith(pre))
+        return [self.top / k for k in found]
+
     def fetch(self, path: Path) -> Optional[bytes]:
-        """The stored checkpoint for published path, or None."""
+        """The stored file for published path, or None."""
         key = self.key(path)
         if self.directory is not None:
             f = self.directory / key

@@ -9,7 +9,7 @@ Logs are left out. Runs without a
 summary.json (still running or killed) are copied too, so a table of a study in
 progress says which jobs are unfinished; run it again to refresh. Every file is
 written to a temporary file and renamed, so a publish killed midway leaves no half file.
-With --resumable, unfinished runs' checkpoints/last.pt go to a checkpoint store
+With --resumable, unfinished runs' checkpoints/last.pt (and a self-play run's pool/ snapshots) go to a checkpoint store
 (results/checkpoint_store.py: by default the git ref refs/stepwise/checkpoints, replaced at every
 publish, or --store DIR), never into DST: a running study published every 15 minutes adds its
 compact files to the history, not megabytes of checkpoints that the next publish replaces.
@@ -22,10 +22,12 @@ import gzip
 import io
 import json
 import sys
+import tempfile
 from pathlib import Path
 
 from curriculum.restart import DONE
 from curriculum.checkpoint import CHECKPOINT
+from curriculum.pool import DIR as POOL
 from curriculum.run_dir import write_atomic
 from results.checkpoint_store import REF, Store, StoreError
 from results.load import run_dirs
@@ -51,6 +53,34 @@ def finished(run: Path) -> bool:
         return False
 
 
+def resume_files(run: Path, out: Path, tmp: Path) -> dict:
+    """{published path: a copy in tmp} of what resuming `run` needs: its last checkpoint and the
+    pool snapshots it names (self-play). A running job may snapshot, checkpoint and prune meanwhile,
+    so the pool is copied before and after the checkpoint: a snapshot the copied checkpoint names
+    was written before it and is deleted only after a later one, so one of the two copies has it."""
+    files = {}
+
+    def copy(name: str) -> None:
+        try:
+            data = (run / name).read_bytes()
+        except FileNotFoundError:  # pruned since it was listed: no checkpoint we copy names it
+            return
+        (tmp / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp / name).write_bytes(data)
+        files[out / name] = tmp / name
+
+    def pool() -> list:
+        return sorted(f"{POOL}/{f.name}" for f in (run / POOL).glob("*.pt"))
+
+    for name in pool():
+        copy(name)
+    copy(CHECKPOINT)
+    for name in pool():
+        if out / name not in files:
+            copy(name)
+    return files
+
+
 def publish(src: Path, dst: Path, resumable: bool = False, store: Path = None) -> list:
     runs = run_dirs(src)
     if not runs:
@@ -58,9 +88,12 @@ def publish(src: Path, dst: Path, resumable: bool = False, store: Path = None) -
     # the checkpoints before the files: a running job's files then hold every row it counts
     if resumable:
         dst.mkdir(parents=True, exist_ok=True)
-        kept = {dst / run.relative_to(src) / CHECKPOINT: run / CHECKPOINT for run in runs
-                if not finished(run) and (run / CHECKPOINT).exists()}
-        Store(dst, store).replace(dst, kept)
+        with tempfile.TemporaryDirectory() as tmp:
+            kept = {}
+            for i, run in enumerate(runs):
+                if not finished(run) and (run / CHECKPOINT).exists():
+                    kept.update(resume_files(run, dst / run.relative_to(src), Path(tmp) / str(i)))
+            Store(dst, store).replace(dst, kept)
     for run in runs:
         out = dst / run.relative_to(src)
         checkpoint = out / CHECKPOINT

@@ -2,7 +2,7 @@
 
 The inverse of `python -m results.publish --resumable`: every run below PUBLISHED gets
 RUNS/<its path below PUBLISHED>/ with its config, summary, stages and eval files, its
-.csv.gz files unpacked, and (for an unfinished run) its last checkpoint from the checkpoint
+.csv.gz files unpacked, and (for an unfinished run) its last checkpoint (and a self-play run's pool/) from the checkpoint
 store the publish used (results/checkpoint_store.py: the git ref by default, or --store DIR). Running the
 study's command with hydra.sweep.dir=RUNS then skips the finished runs and resumes the
 others from their checkpoints, row for row as if they had never stopped. A run
@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 from curriculum.checkpoint import CHECKPOINT
+from curriculum.pool import DIR as POOL
 from results.checkpoint_store import Store
 from results.load import run_dirs
 from results.publish import COMPRESS, COPY
@@ -40,10 +41,13 @@ def restore(published: Path, runs: Path, store: Path = None) -> tuple:
             if (run / name).exists():
                 (tmp / name).parent.mkdir(parents=True, exist_ok=True)
                 shutil.copyfile(run / name, tmp / name)
-        data = None if (run / "summary.json").exists() else stored.fetch(run / CHECKPOINT)
-        if data is not None:
-            (tmp / CHECKPOINT).parent.mkdir(parents=True, exist_ok=True)
-            (tmp / CHECKPOINT).write_bytes(data)
+        if not (run / "summary.json").exists():  # unfinished: its checkpoint and (self-play) pool
+            for path in (run / CHECKPOINT, *stored.below(run / POOL)):
+                data = stored.fetch(path)
+                if data is not None:
+                    out_file = tmp / Path(path).resolve().relative_to(run.resolve())
+                    out_file.parent.mkdir(parents=True, exist_ok=True)
+                    out_file.write_bytes(data)
         for name in COMPRESS:
             if (run / f"{name}.gz").exists():
                 with gzip.open(run / f"{name}.gz", "rb") as f, open(tmp / name, "wb") as g:

@@ -54,3 +54,21 @@ def test_a_directory_store_and_a_published_dir_outside_a_repository(tmp_path):
     assert (where / "study" / "r" / "checkpoints" / "last.pt").read_bytes() == b"r" and store.fetch(ck) == b"r"
     store.replace(pub, {})
     assert store.fetch(ck) is None
+
+
+@pytest.mark.parametrize("kind", ["ref", "directory"])
+def test_a_runs_pool_is_listed_below_its_folder_and_dropped_when_a_publish_leaves_it_out(repo, tmp_path, kind):
+    pub = repo / "docs" / "results" / "study"
+    store = Store(pub, tmp_path / "store" if kind == "directory" else None)
+    run = pub / "r"
+    files = {run / "checkpoints" / "last.pt": checkpoint(tmp_path, "ck", b"ck"),
+             run / "pool" / "attackers_1.pt": checkpoint(tmp_path, "a1", b"a1"),
+             run / "pool" / "defenders_2.pt": checkpoint(tmp_path, "d2", b"d2")}
+    store.replace(pub, files)
+    assert store.below(run / "pool") == [run.resolve() / "pool" / "attackers_1.pt", run.resolve() / "pool" / "defenders_2.pt"]
+    assert store.fetch(run / "pool" / "defenders_2.pt") == b"d2"
+    del files[run / "pool" / "attackers_1.pt"]  # pruned by the run since
+    store.replace(pub, files)
+    assert store.below(run / "pool") == [run.resolve() / "pool" / "defenders_2.pt"]
+    assert store.fetch(run / "pool" / "attackers_1.pt") is None
+    assert store.below(pub / "other") == []

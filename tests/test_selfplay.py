@@ -13,11 +13,11 @@ from curriculum.away import AwayReward, AwayTeam, OpponentConfig
 from curriculum.pool import Pool, pfsp
 from curriculum.ratings import Elo
 from rewards import Reward, RewardConfig, TaskRewards
-from tests.cli import ROOT, kill_when, run
+from tests.cli import FEW_EPOCHS, ROOT, kill_when, run
 from tests.scripted import FORWARD
 from tests.test_batch_parity import busy_env3
 
-SELFPLAY = ["env=env4", "opponent=learn", "agent=ppo", "agent.rollout_steps=6", "agent.epochs=2", "agent.minibatches=2",
+SELFPLAY = ["env=env4", "opponent=learn", "agent=ppo", "agent.rollout_steps=6", *FEW_EPOCHS,
             "curriculum=single", "curriculum.stages.train.episodes=24", "env.time_limit=1.0", "sim.num_envs=4",
             "eval.every=8", "eval.episodes=2", "checkpoint_every=4", "progress=false"]
 
@@ -152,7 +152,8 @@ def test_alternate_changes_only_the_learning_teams_parameters():
 
 
 def test_kill_9_during_self_play_resumes_row_for_row(tmp_path):
-    """With snapshot pools and pfsp: the same rows, ratings and pool after a kill -9 and resume."""
+    """With snapshot pools and pfsp: the same rows, ratings and pool after a kill -9 and resume, in place
+    and from a copy published --resumable and restored in another directory."""
     import os
     import subprocess
     import sys
@@ -163,15 +164,23 @@ def test_kill_9_during_self_play_resumes_row_for_row(tmp_path):
                             env={**os.environ, "MUJOCO_GL": "disable"}, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     kill_when(proc, out / "checkpoints" / "last.pt", lambda st: st["mid_stage"] and st["progress"]["episodes"] >= 10)
     assert not (out / "summary.json").exists()
-    res = run([f"resume={out}"])
+    # published with its checkpoint and pool (a directory store), restored elsewhere: it resumes there too
+    pub, moved = tmp_path / "published", tmp_path / "elsewhere"
+    res = run(["results.publish", str(out), str(pub), "--resumable", "--store", str(tmp_path / "store")], script="-m")
     assert res.returncode == 0, res.stderr[-2000:]
-    for name in ("metrics.csv", "eval.csv", "updates.csv", "away_updates.csv", "ratings.csv"):
-        assert rows(out / name) == rows(ref / name), name
+    res = run(["results.restore", str(pub), str(moved), "--store", str(tmp_path / "store")], script="-m")
+    assert res.returncode == 0 and "1 to resume" in res.stdout, res.stdout + res.stderr[-2000:]
+    assert sorted(p.name for p in (moved / "pool").iterdir()) == sorted(p.name for p in (out / "pool").iterdir())
+    for resumed in (out, moved):
+        res = run([f"resume={resumed}"])
+        assert res.returncode == 0, res.stderr[-2000:]
+        for name in ("metrics.csv", "eval.csv", "updates.csv", "away_updates.csv", "ratings.csv"):
+            assert rows(resumed / name) == rows(ref / name), (resumed.name, name)
+        assert sorted(p.name for p in (resumed / "pool").iterdir()) == sorted(p.name for p in (ref / "pool").iterdir())
+        for p in (ref / "pool").iterdir():
+            a, b = (torch.load(d / "pool" / p.name, weights_only=True)["agent"]["actor"] for d in (ref, resumed))
+            assert all(torch.equal(a[k], b[k]) for k in a), p.name
     assert {r["attackers"] for r in rows(out / "metrics.csv")} > {"attackers"}  # snapshots did play
-    assert sorted(p.name for p in (out / "pool").iterdir()) == sorted(p.name for p in (ref / "pool").iterdir())
-    for p in (ref / "pool").iterdir():
-        a, b = (torch.load(d / "pool" / p.name, weights_only=True)["agent"]["actor"] for d in (ref, out))
-        assert all(torch.equal(a[k], b[k]) for k in a), p.name
 
 
 @pytest.mark.parametrize("override,needle", [
