@@ -57,7 +57,38 @@ def read_csv(path: Path) -> List[dict]:
         return []
     with (open(checked(path, CSV_BYTES), newline="") if path.exists()
           else gzip.open(checked(gz, CSV_BYTES), "rt", newline="")) as f:
-        return [{k: _number(v) for k, v in row.items()} for row in csv.DictReader(f)]
+        return _rows(csv.reader(f))
+
+
+def _rows(reader) -> List[dict]:
+    """csv.DictReader's rows with numbers as floats, converted a column at a time (a study's
+    metrics are millions of cells). A row of another length (a running job's half-written last
+    line) is what DictReader makes of it: missing fields None, extra ones a list under None."""
+    header = next(reader, None)
+    if header is None:
+        return []
+    lines = [r for r in reader if r]  # DictReader skips blank lines
+    whole = [r for r in lines if len(r) == len(header)]
+    columns = [_column(c) for c in zip(*whole)] if whole else [[] for _ in header]
+    converted = iter(dict(zip(header, values)) for values in zip(*columns))
+    out = []
+    for r in lines:
+        if len(r) == len(header):
+            out.append(next(converted))
+        else:
+            row = {k: _number(v) for k, v in zip(header, r)}
+            row.update({k: None for k in header[len(r):]})
+            if len(r) > len(header):
+                row[None] = r[len(header):]
+            out.append(row)
+    return out
+
+
+def _column(cells: tuple) -> list:
+    try:
+        return [float(c) for c in cells]
+    except ValueError:  # text in the column: cell by cell
+        return [_number(c) for c in cells]
 
 
 def write_csv(path: Path, columns: List[str], rows: List[dict]) -> None:

@@ -18,6 +18,9 @@ def doc_lines():
 # one short stage on the 2v2 task: a few seconds per run
 TINY_SINGLE = ["curriculum=single", "curriculum.stages.train.episodes=8", "env.time_limit=1.0", "sim.num_envs=4",
                "eval.every=4", "eval.episodes=2", "progress=false"]
+# PPO where a test checks plumbing (resume, schedules, launchers), not learning: 4 gradient
+# passes an update instead of the default 64
+FEW_EPOCHS = ["agent.epochs=2", "agent.minibatches=2"]
 
 
 def run(args, script="run.py", timeout=600, env=None):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from tests import forkserver
-from tests.cli import ROOT, kill_when, run
+from tests.cli import FEW_EPOCHS, ROOT, kill_when, run
 
 
 def rows(path):
@@ -149,7 +149,7 @@ def adaptive(name: str) -> list:
     return [f"curriculum={name}", f"curriculum.stages.{name}.episodes=120", f"curriculum.stages.{name}.sampler.every=6",
             "env=env1", "reward=env1", "env.start.ball.x=[8.0,11.0]", "env.start.ball.y=[-1.0,1.0]",
             "env.time_limit=1.0", "sim.num_envs=4", "eval.every=16", "eval.episodes=2", "checkpoint_every=8",
-            "progress=false", "agent=ppo", "agent.rollout_steps=16", "logger=tensorboard"]
+            "progress=false", "agent=ppo", "agent.rollout_steps=16", *FEW_EPOCHS, "logger=tensorboard"]
 
 
 @pytest.mark.parametrize("name", ["learning_progress", "plr"])

@@ -12,7 +12,7 @@ from envs.batch_backend import BatchVecEnv
 from envs.config import EnvConfig, Region, StartConfig
 from opponents import OPPONENTS, Scene, Team
 from tests import forkserver
-from tests.cli import ROOT, kill_when, run
+from tests.cli import FEW_EPOCHS, ROOT, kill_when, run
 from tests.test_batch_parity import busy_env3, compare
 from tests.test_run import rows, without_wall
 
@@ -134,7 +134,7 @@ stages:
 def test_a_stage_change_from_still_to_moving_and_a_task_per_opponent_resume_after_kill_9(tmp_path):
     (tmp_path / "curriculum").mkdir()
     (tmp_path / "curriculum" / "opponents_test.yaml").write_text(CURRICULUM)
-    args = ["--config-dir", str(tmp_path), "curriculum=opponents_test", "env=env4", "agent=ppo",
+    args = ["--config-dir", str(tmp_path), "curriculum=opponents_test", "env=env4", "agent=ppo", *FEW_EPOCHS,
             "agent.rollout_steps=16", "env.time_limit=1.0", "sim.num_envs=4", "eval.every=12", "eval.episodes=2",
             "eval.opponents=[still,{opponents: chase, opponent_speed: 0.5}]", "checkpoint_every=4", "progress=false"]
     ref = tmp_path / "ref"

@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 
 from curriculum.checkpoint import read as read_checkpoint
-from tests.cli import ROOT
+from tests.cli import FEW_EPOCHS, ROOT
 
-STUDY = ["-m", "+experiment=paper_env2", "agent=ppo", "reward=sparse", "env.time_limit=1.0", "sim.num_envs=4",
+STUDY = ["-m", "+experiment=paper_env2", "agent=ppo", *FEW_EPOCHS, "reward=sparse", "env.time_limit=1.0", "sim.num_envs=4",
          "eval.every=4", "eval.episodes=2", "checkpoint_every=4", "progress=false", "sim.nthread=1"]
 # token authentication off: a cluster of this machine only (a real cluster keeps it: docs/reference/launcher.md)
 ENV = {**os.environ, "MUJOCO_GL": "disable", "RAY_AUTH_MODE": "disabled", "RAY_USAGE_STATS_ENABLED": "0"}
@@ -36,7 +36,7 @@ def cluster(tmp_path):
     port, temp = free_port(), Path(f"/tmp/ray{os.getpid()}")  # Ray's socket paths must be short
 
     def start():
-        res = ray("start", "--head", f"--port={port}", "--num-cpus=2", "--include-dashboard=false",
+        res = ray("start", "--head", f"--port={port}", "--num-cpus=1", "--include-dashboard=false",
                   f"--temp-dir={temp}", tmp=tmp_path)
         assert res.returncode == 0, res.stderr[-2000:]
 
@@ -69,34 +69,35 @@ def digest(d: Path) -> str:
 
 
 def test_a_study_on_ray_gives_joblibs_rows_and_continues_after_the_cluster_stops(cluster, tmp_path):
-    """Seed 0 runs to its end on Ray; then seeds 0 and 1, and the cluster stops with seed 1 under way;
-    started again, the same command skips seed 0 and resumes seed 1; both equal joblib's jobs."""
+    """Seeds 0 and 1 on a one-CPU cluster (one job at a time): the first runs to its end, and the
+    cluster stops with the second under way; started again, the same command skips the finished
+    job and resumes the other; both equal joblib's jobs."""
     address, start, stop = cluster
     sweep, ref, length = tmp_path / "ray", tmp_path / "joblib", "curriculum.stages.train.episodes=200"
-    res = study([*on_ray(address), "seed=0", length], sweep)
-    assert res.returncode == 0, res.stderr[-3000:]
-    (done,) = sweep.glob("*seed=0*")
-    before = digest(done)
     proc = subprocess.Popen([sys.executable, "run.py", *STUDY, *on_ray(address), "seed=0,1", length,
                              f"hydra.sweep.dir={sweep}"], cwd=ROOT, env=ENV,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+    def episodes(job):
+        try:
+            return read_checkpoint(job / "checkpoints" / "last.pt", "test")["progress"]["episodes"]
+        except Exception:  # none yet, or caught mid-write
+            return 0
     deadline, caught = time.time() + 600, False
     while time.time() < deadline and not caught:
-        ck = next(sweep.glob("*seed=1*/checkpoints/last.pt"), None)
-        try:
-            caught = bool(ck) and read_checkpoint(ck, "test")["progress"]["episodes"] >= 8
-        except Exception:
-            pass
+        jobs = sorted(sweep.glob("*seed=*"), key=lambda d: not (d / "summary.json").exists())
+        caught = len(jobs) == 2 and (jobs[0] / "summary.json").exists() and episodes(jobs[1]) >= 8
         time.sleep(0.05)
-    assert caught, "seed 1 wrote no checkpoint at 8 episodes within 10 minutes"
+    assert caught, "no job finished with the other checkpointed at 8 episodes within 10 minutes"
     stop()
     try:  # the driver would give up on the cluster after Ray's reconnect timeout (about a minute): killed
         proc.wait(timeout=5)
     except subprocess.TimeoutExpired:
         proc.kill()
         proc.wait()
-    (killed,) = sweep.glob("*seed=1*")
-    assert not (killed / "summary.json").exists(), "seed 1 finished before the cluster stopped"
+    done, killed = jobs
+    assert not (killed / "summary.json").exists(), "the second job finished before the cluster stopped"
+    before = digest(done)
     start()
     res = study([*on_ray(address), "seed=0,1", length], sweep)
     assert res.returncode == 0, res.stderr[-3000:]

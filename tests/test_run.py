@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from tests import forkserver
-from tests.cli import ROOT, kill_when, run
+from tests.cli import FEW_EPOCHS, ROOT, kill_when, run
 
 TINY = ["env.time_limit=1.0", "sim.num_envs=4", "eval.every=8", "eval.episodes=2", "checkpoint_every=4",
         "curriculum.stages.no_defenders.episodes=10", "curriculum.stages.one_defender.episodes=9",
@@ -77,7 +77,7 @@ def test_a_tiny_three_stage_run_writes_every_file_consistently(tiny_run):
     assert summary["objective"] == pytest.approx(float(evals[-1]["success_rate"]))
 
 
-PPO = ["agent=ppo", "agent.rollout_steps=6", "agent.epochs=2", "agent.minibatches=2"]
+PPO = ["agent=ppo", "agent.rollout_steps=6", *FEW_EPOCHS]
 REINFORCE = ["agent.episodes_per_update=2"]  # stages of 9-11 episodes: several updates in each
 
 
