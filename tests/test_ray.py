@@ -1,4 +1,4 @@
-"""hydra/launcher=ray (hydra-ray-launcher) on a Ray cluster started here: the same rows as joblib, and a
+"""hydra/launcher=ray (hydra-ray-launcher) on a Ray cluster started here: the same rows as a local run, and a
 cluster stopped mid-study then started again continues the study from its checkpoints."""
 import csv
 import hashlib
@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from curriculum.checkpoint import read as read_checkpoint
-from tests.cli import FEW_EPOCHS, ROOT
+from tests.cli import FEW_EPOCHS, ROOT, run
 
 STUDY = ["-m", "+experiment=paper_env2", "agent=ppo", *FEW_EPOCHS, "reward=sparse", "env.time_limit=1.0", "sim.num_envs=4",
          "eval.every=4", "eval.episodes=2", "checkpoint_every=4", "progress=false", "sim.nthread=1"]
@@ -54,9 +54,8 @@ def on_ray(address):
             "+hydra.launcher.ray.init.object_store_memory=null"]
 
 
-def study(args, sweep, **kw):
-    return subprocess.run([sys.executable, "run.py", *STUDY, *args, f"hydra.sweep.dir={sweep}"], cwd=ROOT, env=ENV,
-                          capture_output=True, text=True, timeout=900, **kw)
+def study(args, sweep):
+    return run([*STUDY, *args, f"hydra.sweep.dir={sweep}"], timeout=900, env=ENV)
 
 
 def rows(path):
@@ -68,10 +67,10 @@ def digest(d: Path) -> str:
     return hashlib.sha256(b"".join((d / n).read_bytes() for n in ("metrics.csv", "eval.csv", "summary.json"))).hexdigest()
 
 
-def test_a_study_on_ray_gives_joblibs_rows_and_continues_after_the_cluster_stops(cluster, tmp_path):
+def test_a_study_on_ray_gives_a_local_runs_rows_and_continues_after_the_cluster_stops(cluster, tmp_path):
     """Seeds 0 and 1 on a one-CPU cluster (one job at a time): the first runs to its end, and the
     cluster stops with the second under way; started again, the same command skips the finished
-    job and resumes the other; both equal joblib's jobs."""
+    job and resumes the other; both equal the same jobs run locally."""
     address, start, stop = cluster
     sweep, ref, length = tmp_path / "ray", tmp_path / "joblib", "curriculum.stages.train.episodes=200"
     proc = subprocess.Popen([sys.executable, "run.py", *STUDY, *on_ray(address), "seed=0,1", length,
@@ -103,7 +102,7 @@ def test_a_study_on_ray_gives_joblibs_rows_and_continues_after_the_cluster_stops
     assert res.returncode == 0, res.stderr[-3000:]
     assert digest(done) == before  # finished: not run again
     assert "resuming from its checkpoint" in (killed / "run.log").read_text()
-    res = study(["hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "seed=0,1", length], ref)
+    res = run([*STUDY, "seed=0,1", length, f"hydra.sweep.dir={ref}"])  # the same jobs run here, one after the other
     assert res.returncode == 0, res.stderr[-3000:]
     for job in (done, killed):
         for name in ("metrics.csv", "eval.csv", "updates.csv"):

@@ -480,7 +480,7 @@ def test_sigterm_to_a_joblib_study_stops_its_workers_and_the_study_resumes(tmp_p
     for metrics in tmp_path.glob("*/metrics.csv"):  # each worker checkpointed at its last row: nothing lost
         ck = read_checkpoint(metrics.parent / "checkpoints" / "last.pt", "test")
         assert ck["progress"]["episodes"] == len(list(csv.DictReader(open(metrics)))) < 160
-    res = subprocess.run(args, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    res = run(args[2:])  # the same command again (forked from the test's server: no imports to pay)
     assert res.returncode == 0, res.stderr[-2000:]
     logs = "".join(p.read_text() for p in tmp_path.glob("*/run.log"))
     assert logs.count("resuming from its checkpoint") == 2, logs[-2000:]
