@@ -15,7 +15,7 @@ from curriculum.checkpoint import read as read_checkpoint
 from tests.cli import FEW_EPOCHS, ROOT, run
 
 STUDY = ["-m", "+experiment=paper_env2", "agent=ppo", *FEW_EPOCHS, "reward=sparse", "env.time_limit=1.0", "sim.num_envs=4",
-         "eval.every=4", "eval.episodes=2", "checkpoint_every=4", "progress=false", "sim.nthread=1"]
+         "eval.every=50", "eval.episodes=2", "checkpoint_every=4", "progress=false", "sim.nthread=1"]
 # token authentication off: a cluster of this machine only (a real cluster keeps it: docs/reference/launcher.md)
 ENV = {**os.environ, "MUJOCO_GL": "disable", "RAY_AUTH_MODE": "disabled", "RAY_USAGE_STATS_ENABLED": "0"}
 

@@ -170,13 +170,14 @@ def test_kill_9_during_self_play_resumes_row_for_row(tmp_path):
     assert res.returncode == 0, res.stderr[-2000:]
     res = run(["results.restore", str(pub), str(moved), "--store", str(tmp_path / "store")], script="-m")
     assert res.returncode == 0 and "1 to resume" in res.stdout, res.stdout + res.stderr[-2000:]
-    assert sorted(p.name for p in (moved / "pool").iterdir()) == sorted(p.name for p in (out / "pool").iterdir())
+    snapshots = lambda d, files="*.pt": sorted(p.name for p in (d / "pool").glob(files))  # noqa: E731
+    assert snapshots(moved) == snapshots(out)  # the snapshots, not a file the kill left half written
     for resumed in (out, moved):
         res = run([f"resume={resumed}"])
         assert res.returncode == 0, res.stderr[-2000:]
         for name in ("metrics.csv", "eval.csv", "updates.csv", "away_updates.csv", "ratings.csv"):
             assert rows(resumed / name) == rows(ref / name), (resumed.name, name)
-        assert sorted(p.name for p in (resumed / "pool").iterdir()) == sorted(p.name for p in (ref / "pool").iterdir())
+        assert snapshots(resumed, "*") == snapshots(ref, "*")
         for p in (ref / "pool").iterdir():
             a, b = (torch.load(d / "pool" / p.name, weights_only=True)["agent"]["actor"] for d in (ref, resumed))
             assert all(torch.equal(a[k], b[k]) for k in a), p.name
