@@ -23,9 +23,7 @@ from typing import Optional
 import numpy as np
 import torch
 
-from curriculum.run_dir import RunDirError, inside, write_atomic
-
-CHECKPOINT = "checkpoints/last.pt"
+from curriculum.run_dir import CHECKPOINT, RunDirError, inside, write_atomic
 FORMAT = 4  # 2: agents behind agents/base.py; 3: history observations; 4: no pickled objects
 MAX_BYTES = 1 << 30  # a run's checkpoint is a few MB; a larger file is not one of ours
 CONVERT = "python -m results.convert_checkpoints"

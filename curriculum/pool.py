@@ -30,11 +30,10 @@ import numpy as np
 import torch
 
 from curriculum import checkpoint as checkpoints
-from curriculum.run_dir import RunDirError, write_atomic
+from curriculum.run_dir import POOL, RunDirError, write_atomic
 from curriculum.samplers import checked_sampler
 
 TEAMS = ("attackers", "defenders")
-DIR = "pool"  # below the run directory
 WEIGHTINGS = {"squared": lambda w: (1.0 - w) ** 2, "variance": lambda w: w * (1.0 - w)}
 UNSEEN = 0.5  # a snapshot's win rate before it has played
 
@@ -81,7 +80,7 @@ class Pool:
     """One team's snapshots: ids in the window, their players, and the results against them."""
 
     def __init__(self, team: str, run_dir: Path, window: int, games: int, make_player: Callable):
-        self.team, self.dir, self.window = team, Path(run_dir) / DIR, window
+        self.team, self.dir, self.window = team, Path(run_dir) / POOL, window
         self.make_player = make_player
         self.ids: List[int] = []  # in the window, oldest first
         self.taken = 0  # snapshots ever taken (the next id is taken + 1)

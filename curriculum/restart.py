@@ -15,13 +15,12 @@ from pathlib import Path
 from omegaconf import OmegaConf
 
 from curriculum.checkpoint import CHECKPOINT, load as load_checkpoint
-from curriculum.run_dir import RunDirError
+from curriculum.run_dir import DONE, RunDirError
 from curriculum.stages import LATER_STAGE_KEYS
 
 # keys that do not change what a run computes: a job differing only in them is the same job
 VOLATILE = ("resume", "progress", "checkpoint_every", "trial", "sim.nthread", "sim.torch_threads",
             "logger.views", "logger.tracking_uri", "logger.experiment", "logger.mode", "logger.entity")
-DONE = ("finished", "failed", "pruned")  # a summary with one of these is final: rerunning repeats it
 # keys added after runs were published: at these defaults they are not part of a run's identity
 LATER_KEYS = {"env.opponents": "still", "env.opponent_speed": 1.0, "eval.opponents": [],
               "opponent.agent": {}, "opponent.reward": "zero_sum", "opponent.schedule": "simultaneous",

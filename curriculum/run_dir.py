@@ -16,6 +16,10 @@ from pathlib import Path
 from typing import List
 
 LOCK = ".lock"  # held by the process running in the directory; holds its pid
+CHECKPOINT = "checkpoints/last.pt"  # curriculum/checkpoint.py writes and reads it
+POOL = "pool"  # a self-play run's snapshots (curriculum/pool.py)
+DONE = ("finished", "failed", "pruned")  # a summary with one of these is final: rerunning repeats it
+# (the names here, not beside torch: results.publish and restore copy files without importing it)
 # the most a reader takes from a shared run directory's files (its own are far smaller)
 CONFIG_BYTES, JSON_BYTES, CSV_BYTES = 1 << 20, 64 << 20, 1 << 30
 

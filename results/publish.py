@@ -25,10 +25,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from curriculum.restart import DONE
-from curriculum.checkpoint import CHECKPOINT
-from curriculum.pool import DIR as POOL
-from curriculum.run_dir import write_atomic
+from curriculum.run_dir import CHECKPOINT, DONE, POOL, write_atomic
 from results.checkpoint_store import REF, Store, StoreError
 from results.load import run_dirs
 

@@ -16,8 +16,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from curriculum.checkpoint import CHECKPOINT
-from curriculum.pool import DIR as POOL
+from curriculum.run_dir import CHECKPOINT, POOL
 from results.checkpoint_store import Store
 from results.load import run_dirs
 from results.publish import COMPRESS, COPY
