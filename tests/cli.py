@@ -31,6 +31,13 @@ def run(args, script="run.py", timeout=600, env=None):
                           timeout=timeout)
 
 
+def start(args, script="run.py", env=None):
+    """`python <script> <args>` in the project, left running (a subprocess.Popen's methods; its output
+    captured), for a test that signals or kills it."""
+    from tests import forkserver
+    return forkserver.start([script, *args], cwd=ROOT, env={**os.environ, "MUJOCO_GL": "disable", **(env or {})})
+
+
 def kill_when(proc, checkpoint: Path, ready, timeout=300, poll=0.05) -> None:
     """SIGKILL proc once its checkpoint satisfies ready(state) (a file caught mid-write is read
     again at the next poll), or at the timeout; the caller checks the run did not finish first."""

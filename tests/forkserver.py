@@ -6,7 +6,8 @@ command, forks a child that runs the program as `python <script> <args>` would: 
 with its own pid, exit status, argv, working directory, environment, stdout and stderr, its
 non-daemon threads joined and its exit handlers run at the end. Only the imports are shared, and
 the server never runs a torch operation or starts a thread, so forking it is safe. About 4 s of
-every run.py's start-up here; tests/cli.py's `run` and tests/test_readme.py use it.
+every run.py's start-up here; tests/cli.py's `run` and tests/test_readme.py use it, and `start` for
+a run a test signals or kills while it runs (from a second server, which does not wait for it).
 
 Commands that need another GL backend than MUJOCO_GL=disable (rendering) run as real processes.
 """
@@ -65,8 +66,7 @@ def _child(req: dict) -> None:
             os._exit(code)
 
 
-def serve() -> None:
-    """The server's loop: a JSON request per line on stdin; replies "<pid>" then "<exit status>"."""
+def _imports() -> None:
     os.environ["MUJOCO_GL"] = "disable"
     import torch  # noqa: F401
     import torch._dynamo  # noqa: F401  (what torch.optim imports on an optimizer's first construction)
@@ -76,6 +76,11 @@ def serve() -> None:
     from dm_control.locomotion import soccer  # noqa: F401
     import matplotlib  # noqa: F401  (compare.py's plots, with the Agg backend it selects itself)
     import scipy.stats  # noqa: F401
+
+
+def serve() -> None:
+    """The server's loop: a JSON request per line on stdin; replies "<pid>" then "<exit status>"."""
+    _imports()
     out = sys.stdout
     for line in sys.stdin:
         req = json.loads(line)
@@ -87,6 +92,68 @@ def serve() -> None:
         _, status = os.waitpid(pid, 0)
         out.write(f"{os.waitstatus_to_exitcode(status)}\n")
         out.flush()
+
+
+def serve_started() -> None:
+    """start()'s server: replies "<pid>" at once and goes on reading requests; each child's exit
+    status goes to its request's "status" file when the child ends (polled, so no thread)."""
+    _imports()
+    out, buf, running = sys.stdout, b"", {}
+    while True:
+        if select.select([0], [], [], 0.02)[0]:
+            data = os.read(0, 65536)
+            if not data:
+                return
+            buf += data
+            while b"\n" in buf:
+                line, buf = buf.split(b"\n", 1)
+                req = json.loads(line)
+                pid = os.fork()
+                if pid == 0:
+                    _child(req)
+                running[pid] = req["status"]
+                out.write(f"{pid}\n")
+                out.flush()
+        for pid in list(running):
+            done, status = os.waitpid(pid, os.WNOHANG)
+            if done:
+                path = running.pop(pid)  # written whole, then renamed: a poll never reads half of it
+                Path(path + ".tmp").write_text(str(os.waitstatus_to_exitcode(status)))
+                os.replace(path + ".tmp", path)
+
+
+class Started:
+    """What start() gives: a running program with subprocess.Popen's poll, wait, send_signal, kill,
+    returncode and communicate (its stdout and stderr, always captured)."""
+
+    def __init__(self, pid: int, tmp: tempfile.TemporaryDirectory, argv):
+        self.pid, self.returncode, self.args, self._tmp = pid, None, [sys.executable, *argv], tmp
+
+    def poll(self):
+        if self.returncode is None:
+            text = Path(self._tmp.name, "status").read_text()
+            self.returncode = int(text) if text else None
+        return self.returncode
+
+    def wait(self, timeout=None):
+        import time
+        deadline = None if timeout is None else time.time() + timeout
+        while self.poll() is None:
+            if deadline is not None and time.time() > deadline:
+                raise subprocess.TimeoutExpired(self.args, timeout)
+            time.sleep(0.02)
+        return self.returncode
+
+    def send_signal(self, sig) -> None:
+        if self.poll() is None:
+            os.kill(self.pid, sig)
+
+    def kill(self) -> None:
+        self.send_signal(9)
+
+    def communicate(self, timeout=None):
+        self.wait(timeout)
+        return tuple(Path(self._tmp.name, k).read_text(errors="replace") for k in ("stdout", "stderr"))
 
 
 class Server:
@@ -114,6 +181,33 @@ class Server:
         return subprocess.CompletedProcess([sys.executable, *argv], code, text["stdout"], text["stderr"])
 
 
+class StartServer:
+    """start()'s server, one per test process, started on first use."""
+    proc = None
+
+    @classmethod
+    def start(cls, argv, cwd, env) -> Started:
+        if cls.proc is None or cls.proc.poll() is not None:
+            cls.proc = subprocess.Popen([sys.executable, "-m", "tests.forkserver", "--started"], cwd=ROOT,
+                                        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                                        env={**os.environ, "MUJOCO_GL": "disable"})
+        tmp = tempfile.TemporaryDirectory()
+        paths = {k: os.path.join(tmp.name, k) for k in ("stdout", "stderr", "status")}
+        for path in paths.values():
+            open(path, "w").close()
+        cls.proc.stdin.write(json.dumps({"argv": list(argv), "cwd": str(cwd), "env": dict(env), **paths}) + "\n")
+        cls.proc.stdin.flush()
+        return Started(int(cls.proc.stdout.readline()), tmp, argv)
+
+
+def start(argv, cwd=ROOT, env=None) -> Started:
+    """`python <argv...>` started in cwd with env and left running, as subprocess.Popen would (for
+    tests that signal or kill a run), forked from a server that has done the imports."""
+    env = dict(os.environ if env is None else env)
+    assert env.get("MUJOCO_GL", "disable") == "disable", "a run that renders starts as a real process"
+    return StartServer.start(argv, cwd, env)
+
+
 def run(argv, cwd=ROOT, env=None, timeout=600, capture_output=True, text=True) -> subprocess.CompletedProcess:
     """`python <argv...>` in cwd with env (default: this environment): as subprocess.run with
     capture_output and text (always: the keywords are there so a call reads like one), forked
@@ -127,4 +221,4 @@ def run(argv, cwd=ROOT, env=None, timeout=600, capture_output=True, text=True) -
 
 
 if __name__ == "__main__":
-    serve()
+    serve_started() if sys.argv[1:] == ["--started"] else serve()

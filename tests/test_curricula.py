@@ -2,15 +2,12 @@
 registered promotion rules and samplers (curriculum/promotion.py, curriculum/samplers.py)."""
 import csv
 import dataclasses
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from tests import forkserver
-from tests.cli import FEW_EPOCHS, ROOT, kill_when, run
+from tests.cli import FEW_EPOCHS, ROOT, kill_when, run, start
 
 
 def rows(path):
@@ -163,9 +160,7 @@ def test_kill_9_mid_stage_with_an_adaptive_sampler_resumes_row_for_row(name, tmp
     assert len({tuple(r[f"weight_{t}"] for t in ("no_defenders", "one_defender", "two_defenders"))
                 for r in weights}) > 1, "the weights never moved"
     out = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "run.py", *LP, f"hydra.run.dir={out}"], cwd=ROOT,
-                            env={**os.environ, "MUJOCO_GL": "disable"},
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = start([*LP, f"hydra.run.dir={out}"])
     # after a mid-stage checkpoint that holds recomputed weights
     kill_when(proc, out / "checkpoints" / "last.pt",
               lambda s: s["mid_stage"] and s["progress"]["curriculum_rows"] >= 3, poll=0.02)

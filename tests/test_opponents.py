@@ -1,9 +1,6 @@
 """Scripted defenders (opponents/): each policy's action on a hand-made state, its behaviour over
 whole episodes of real physics, composer/batch parity, and the panel and task keys in a run."""
 import json
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -12,7 +9,7 @@ from envs.batch_backend import BatchVecEnv
 from envs.config import EnvConfig, Region, StartConfig
 from opponents import OPPONENTS, Scene, Team
 from tests import forkserver
-from tests.cli import FEW_EPOCHS, ROOT, kill_when, run
+from tests.cli import FEW_EPOCHS, ROOT, kill_when, run, start
 from tests.test_batch_parity import busy_env3, compare
 from tests.test_run import rows, without_wall
 
@@ -148,9 +145,7 @@ def test_a_stage_change_from_still_to_moving_and_a_task_per_opponent_resume_afte
     for e in evals:
         assert float(e["success_rate"]) == pytest.approx((float(e["success_still"]) + float(e["success_chase@0.5"])) / 2)
     out = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "run.py", *args, f"hydra.run.dir={out}"], cwd=ROOT,
-                            env={**os.environ, "MUJOCO_GL": "disable"},
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = start([*args, f"hydra.run.dir={out}"])
     kill_when(proc, out / "checkpoints" / "last.pt",
               lambda s: s["mid_stage"] and s["progress"]["stage"] == 1 and s["progress"]["episodes"] >= 20, poll=0.02)
     assert len(rows(out / "metrics.csv")) < 48, "the run finished before it was killed"

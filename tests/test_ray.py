@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from curriculum.checkpoint import read as read_checkpoint
-from tests.cli import FEW_EPOCHS, ROOT, run
+from tests.cli import FEW_EPOCHS, run, start
 
 STUDY = ["-m", "+experiment=paper_env2", "agent=ppo", *FEW_EPOCHS, "reward=sparse", "env.time_limit=1.0", "sim.num_envs=4",
          "eval.every=50", "eval.episodes=2", "checkpoint_every=4", "progress=false", "sim.nthread=1"]
@@ -71,11 +71,9 @@ def test_a_study_on_ray_gives_a_local_runs_rows_and_continues_after_the_cluster_
     """Seeds 0 and 1 on a one-CPU cluster (one job at a time): the first runs to its end, and the
     cluster stops with the second under way; started again, the same command skips the finished
     job and resumes the other; both equal the same jobs run locally."""
-    address, start, stop = cluster
+    address, start_cluster, stop_cluster = cluster
     sweep, ref, length = tmp_path / "ray", tmp_path / "joblib", "curriculum.stages.train.episodes=200"
-    proc = subprocess.Popen([sys.executable, "run.py", *STUDY, *on_ray(address), "seed=0,1", length,
-                             f"hydra.sweep.dir={sweep}"], cwd=ROOT, env=ENV,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = start([*STUDY, *on_ray(address), "seed=0,1", length, f"hydra.sweep.dir={sweep}"], env=ENV)
 
     def episodes(job):
         try:
@@ -88,7 +86,7 @@ def test_a_study_on_ray_gives_a_local_runs_rows_and_continues_after_the_cluster_
         caught = len(jobs) == 2 and (jobs[0] / "summary.json").exists() and episodes(jobs[1]) >= 8
         time.sleep(0.05)
     assert caught, "no job finished with the other checkpointed at 8 episodes within 10 minutes"
-    stop()
+    stop_cluster()
     try:  # the driver would give up on the cluster after Ray's reconnect timeout (about a minute): killed
         proc.wait(timeout=5)
     except subprocess.TimeoutExpired:
@@ -97,7 +95,7 @@ def test_a_study_on_ray_gives_a_local_runs_rows_and_continues_after_the_cluster_
     done, killed = jobs
     assert not (killed / "summary.json").exists(), "the second job finished before the cluster stopped"
     before = digest(done)
-    start()
+    start_cluster()
     res = study([*on_ray(address), "seed=0,1", length], sweep)
     assert res.returncode == 0, res.stderr[-3000:]
     assert digest(done) == before  # finished: not run again

@@ -2,15 +2,12 @@
 import csv
 import hashlib
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 from tests import forkserver
-from tests.cli import FEW_EPOCHS, ROOT, kill_when, run
+from tests.cli import FEW_EPOCHS, ROOT, kill_when, run, start
 
 TINY = ["env.time_limit=1.0", "sim.num_envs=4", "eval.every=8", "eval.episodes=2", "checkpoint_every=4",
         "curriculum.stages.no_defenders.episodes=10", "curriculum.stages.one_defender.episodes=9",
@@ -113,9 +110,7 @@ def test_kill_and_resume_matches_the_uninterrupted_run_row_for_row(agent, logger
     ref, extra = (tiny_run[0], REINFORCE) if agent == "reinforce" else (tiny_ppo_run[0], PPO)
     extra = extra + [f"logger={logger}"]
     out = tmp_path / "killed"
-    env = {**os.environ, "MUJOCO_GL": "disable"}
-    proc = subprocess.Popen([sys.executable, "run.py", *TINY, *extra, f"hydra.run.dir={out}"], cwd=ROOT, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = start([*TINY, *extra, f"hydra.run.dir={out}"])
     # kill after a mid-stage checkpoint in the second stage
     kill_when(proc, out / "checkpoints" / "last.pt", lambda s: (out / "stages.json").exists()
               and s["mid_stage"] and s["progress"]["stage"] >= 1)
@@ -158,10 +153,8 @@ def test_sigterm_or_ctrl_c_stops_a_run_with_a_checkpoint_at_its_last_row_and_res
     import signal
     import time
     out = tmp_path / "stopped"
-    env = {**os.environ, "MUJOCO_GL": "disable"}
     # no scheduled mid-stage checkpoint (checkpoint_every=1000): resume finds the one the signal wrote
-    proc = subprocess.Popen([sys.executable, "run.py", *TINY, *LONG_STAGE, f"hydra.run.dir={out}"], cwd=ROOT,
-                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = start([*TINY, *LONG_STAGE, f"hydra.run.dir={out}"])
     deadline = time.time() + 300
     while time.time() < deadline and proc.poll() is None and not (
             (out / "metrics.csv").exists() and len(rows(out / "metrics.csv")) >= 40):  # well into stage 1

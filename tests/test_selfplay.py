@@ -13,7 +13,7 @@ from curriculum.away import AwayReward, AwayTeam, OpponentConfig
 from curriculum.pool import Pool, pfsp
 from curriculum.ratings import Elo
 from rewards import Reward, RewardConfig, TaskRewards
-from tests.cli import FEW_EPOCHS, ROOT, kill_when, run
+from tests.cli import FEW_EPOCHS, kill_when, run, start
 from tests.scripted import FORWARD
 from tests.test_batch_parity import busy_env3
 
@@ -154,14 +154,10 @@ def test_alternate_changes_only_the_learning_teams_parameters():
 def test_kill_9_during_self_play_resumes_row_for_row(tmp_path):
     """With snapshot pools and pfsp: the same rows, ratings and pool after a kill -9 and resume, in place
     and from a copy published --resumable and restored in another directory."""
-    import os
-    import subprocess
-    import sys
     ref, out = tmp_path / "ref", tmp_path / "killed"
     res = run([*POOLED, f"hydra.run.dir={ref}"])
     assert res.returncode == 0, res.stderr[-2000:]
-    proc = subprocess.Popen([sys.executable, "run.py", *POOLED, f"hydra.run.dir={out}"], cwd=ROOT,
-                            env={**os.environ, "MUJOCO_GL": "disable"}, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = start([*POOLED, f"hydra.run.dir={out}"])
     kill_when(proc, out / "checkpoints" / "last.pt", lambda st: st["mid_stage"] and st["progress"]["episodes"] >= 10)
     assert not (out / "summary.json").exists()
     # published with its checkpoint and pool (a directory store), restored elsewhere: it resumes there too
@@ -347,9 +343,6 @@ def test_crossplay_plays_every_attacker_run_against_every_defender_member_and_re
 
 def test_a_finished_runs_defenders_play_a_stage_frozen_and_the_run_resumes_row_for_row(tmp_path, finished):
     """cones -> a finished self-play run's defenders (saved) -> learned defenders, killed in the saved stage."""
-    import os
-    import subprocess
-    import sys
     from curriculum.away import OpponentConfig, saved_team
     from curriculum.checkpoint import read
     first = finished / "sp" / "0"
@@ -370,8 +363,7 @@ def test_a_finished_runs_defenders_play_a_stage_frozen_and_the_run_resumes_row_f
     for r in metrics:  # the saved defenders' return is minus the attackers' extrinsic one, as the learner's
         if r["stage_name"] in ("scripted", "selfplay"):
             assert float(r["away_return"]) == pytest.approx(-float(r["extrinsic"]))
-    proc = subprocess.Popen([sys.executable, "run.py", *staged, f"hydra.run.dir={out}"], cwd=ROOT,
-                            env={**os.environ, "MUJOCO_GL": "disable"}, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = start([*staged, f"hydra.run.dir={out}"])
     kill_when(proc, out / "checkpoints" / "last.pt", lambda st: st["mid_stage"] and st["progress"]["stage"] == 2)
     assert not (out / "summary.json").exists()
     assert run([f"resume={out}"]).returncode == 0

@@ -17,7 +17,7 @@ import pytest
 from curriculum.checkpoint import from_bytes, read as read_checkpoint
 from results.checkpoint_store import Store
 from tests import forkserver
-from tests.cli import ROOT, doc_lines, kill_when, run
+from tests.cli import ROOT, doc_lines, kill_when, run, start
 from tests.test_committed_tables import COMPARISONS
 
 TINY = ["env.time_limit=0.5", "sim.num_envs=2", "eval.every=2", "eval.episodes=2", "progress=false"]
@@ -129,9 +129,8 @@ def check_status(sweep: Path, killed: Path) -> None:
 
 def test_a_killed_study_run_again_skips_finished_jobs_resumes_the_killed_one_and_runs_the_rest_and_status_says_so(tmp_path):
     sweep = tmp_path / "study"
-    cmd = [sys.executable, "run.py", *STUDY, "seed=0,1,2", f"hydra.sweep.dir={sweep}"]
-    proc = subprocess.Popen(cmd, cwd=ROOT, env={**os.environ, "MUJOCO_GL": "disable"},
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    cmd = [*STUDY, "seed=0,1,2", f"hydra.sweep.dir={sweep}"]
+    proc = start(cmd)
     deadline = time.time() + 300
     killed_job = None
     while time.time() < deadline and killed_job is None:  # kill mid-job, after a mid-stage checkpoint
@@ -180,9 +179,7 @@ def test_a_study_published_resumable_mid_job_restores_elsewhere_and_continues_ro
     subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)  # published into a repository's tree
     res = run([*STUDY, "seed=0", f"hydra.sweep.dir={sweep}"])
     assert res.returncode == 0, res.stderr[-2000:]
-    proc = subprocess.Popen([sys.executable, "run.py", *STUDY, "seed=1", f"hydra.sweep.dir={sweep}"], cwd=ROOT,
-                            env={**os.environ, "MUJOCO_GL": "disable"},
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = start([*STUDY, "seed=1", f"hydra.sweep.dir={sweep}"])
     done = next(sweep.glob("*seed=0*"))
     killed = sweep / done.name.replace("seed=0", "seed=1")
     kill_when(proc, killed / "checkpoints" / "last.pt", lambda st: st["mid_stage"] and st["progress"]["episodes"] >= 4)
@@ -454,12 +451,11 @@ def test_a_baseline_named_by_comma_separated_pairs_needs_no_quotes(tmp_path):
 def test_sigterm_to_a_joblib_study_stops_its_workers_and_the_study_resumes(tmp_path):
     import signal
     import time
-    args = [sys.executable, "run.py", "-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "sim.nthread=1",
+    args = ["-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "sim.nthread=1",
             "seed=0,1", "curriculum=single", "curriculum.stages.train.episodes=160", "env.time_limit=1.0",
             "sim.num_envs=4", "eval.every=0", "checkpoint_every=8", "progress=false",
             f"hydra.sweep.dir={tmp_path}", "hydra.sweep.subdir=${hydra.job.override_dirname}"]
-    env = {**os.environ, "MUJOCO_GL": "disable"}
-    parent = subprocess.Popen(args, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    parent = start(args)
     ckpts = lambda: list(tmp_path.glob("*/checkpoints/last.pt"))
     deadline = time.time() + 240
     while len(ckpts()) < 2 and time.time() < deadline and parent.poll() is None:
@@ -480,7 +476,7 @@ def test_sigterm_to_a_joblib_study_stops_its_workers_and_the_study_resumes(tmp_p
     for metrics in tmp_path.glob("*/metrics.csv"):  # each worker checkpointed at its last row: nothing lost
         ck = read_checkpoint(metrics.parent / "checkpoints" / "last.pt", "test")
         assert ck["progress"]["episodes"] == len(list(csv.DictReader(open(metrics)))) < 160
-    res = run(args[2:])  # the same command again (forked from the test's server: no imports to pay)
+    res = run(args)  # the same command again (forked from the test's server: no imports to pay)
     assert res.returncode == 0, res.stderr[-2000:]
     logs = "".join(p.read_text() for p in tmp_path.glob("*/run.log"))
     assert logs.count("resuming from its checkpoint") == 2, logs[-2000:]

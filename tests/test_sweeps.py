@@ -16,7 +16,7 @@ from config_error import ConfigError
 from sweeps import space
 from sweeps.shared_study import fail_stale_trials, heartbeats
 from sweeps.study import open_storage
-from tests.cli import ROOT, TINY_SINGLE, run
+from tests.cli import ROOT, TINY_SINGLE, run, start
 
 SWEEP = ["-m", "hydra/sweeper=optuna", "hydra.sweeper.sampler.name=random", "hydra.sweeper.sampler.seed=1",
          "reward.terms.first_touch.weight=interval(0,2)"] + TINY_SINGLE
@@ -122,10 +122,8 @@ def test_a_diverging_trial_is_failed_with_its_reason_and_the_sweep_goes_on(tmp_p
 
 def two_sweepers(storage: str, study: str, tmp_path):
     """Two sweeper processes started together on one storage and study; their trials."""
-    procs = [subprocess.Popen([sys.executable, "run.py", *SWEEP, "hydra.sweeper.n_trials=4",
-                               f"hydra.sweeper.study_name={study}", f"hydra.sweeper.storage='{storage}'",
-                               f"hydra.sweep.dir={tmp_path / name}"],
-                              cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    procs = [start([*SWEEP, "hydra.sweeper.n_trials=4", f"hydra.sweeper.study_name={study}",
+                    f"hydra.sweeper.storage='{storage}'", f"hydra.sweep.dir={tmp_path / name}"])
              for name in ("a", "b")]
     for p in procs:
         _, err = p.communicate(timeout=600)
