@@ -4,8 +4,9 @@
 
 For each number of environments N, side by side in one invocation and alternating (--repeats
 rounds, the median reported): two `python run.py` jobs started together with sim.nthread=1 (what
-results/continue_studies.sh runs: a lane per core), and one job alone with sim.nthread=2 (MuJoCo's
-threads across environments; the learner keeps sim.torch_threads=1). Each job is one stage of
+results/continue_studies.sh runs: a lane per core), one job alone with sim.nthread=2 (MuJoCo's
+threads across environments, the default for a single run; the learner keeps sim.torch_threads=1),
+and one job alone with sim.nthread=1. Each job is one stage of
 Env 3 with --defenders defenders, --episodes training episodes, no evaluations; its rate is
 env_steps / wall_seconds from its summary.json (the path users run, imports excluded). Printed:
 control steps/s summed over the jobs that run at once, and each row against two lanes at N=32
@@ -54,7 +55,8 @@ def main() -> int:
     p.add_argument("--repeats", type=int, default=2)
     args = p.parse_args()
     sizes = [int(s) for s in args.sizes.split(",")]
-    setups = {"two lanes, sim.nthread=1 each": (2, 1), "one job, sim.nthread=2": (1, 2)}
+    setups = {"two lanes, sim.nthread=1 each": (2, 1), "one job, sim.nthread=2": (1, 2),
+              "one job, sim.nthread=1": (1, 1)}
     got = {(name, n): [] for name in setups for n in sizes}
     for r in range(args.repeats):
         for n in sizes:

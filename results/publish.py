@@ -9,9 +9,9 @@ Logs are left out. Runs without a
 summary.json (still running or killed) are copied too, so a table of a study in
 progress says which jobs are unfinished; run it again to refresh. Every file is
 written to a temporary file and renamed, so a publish killed midway leaves no half file.
-With --resumable, unfinished runs' checkpoints/last.pt (and a self-play run's pool/ snapshots) go to a checkpoint store
-(results/checkpoint_store.py: by default the git ref refs/stepwise/checkpoints, replaced at every
-publish, or --store DIR), never into DST: a running study published every 15 minutes adds its
+With --resumable, unfinished runs' checkpoints/last.pt (and a self-play run's pool/ snapshots)
+go to a checkpoint store (results/checkpoint_store.py: by default the git ref
+refs/stepwise/checkpoints, replaced at every publish, or --store DIR), never into DST: a running study published every 15 minutes adds its
 compact files to the history, not megabytes of checkpoints that the next publish replaces.
 results.restore takes them back.
 """
@@ -54,7 +54,8 @@ def resume_files(run: Path, out: Path, tmp: Path) -> dict:
     """{published path: a copy in tmp} of what resuming `run` needs: its last checkpoint and the
     pool snapshots it names (self-play). A running job may snapshot, checkpoint and prune meanwhile,
     so the pool is copied before and after the checkpoint: a snapshot the copied checkpoint names
-    was written before it and is deleted only after a later one, so one of the two copies has it."""
+    was written before it and is deleted only once `window` newer ones exist and a later checkpoint
+    is written, so one of the two copies has it (unless a job takes `window` snapshots meanwhile)."""
     files = {}
 
     def copy(name: str) -> None:

@@ -2,8 +2,9 @@
 
 The inverse of `python -m results.publish --resumable`: every run below PUBLISHED gets
 RUNS/<its path below PUBLISHED>/ with its config, summary, stages and eval files, its
-.csv.gz files unpacked, and (for an unfinished run) its last checkpoint (and a self-play run's pool/) from the checkpoint
-store the publish used (results/checkpoint_store.py: the git ref by default, or --store DIR). Running the
+.csv.gz files unpacked, and (for an unfinished run) its last checkpoint (and a self-play run's
+pool/) from the checkpoint store the publish used (results/checkpoint_store.py: the git ref by
+default, or --store DIR). Running the
 study's command with hydra.sweep.dir=RUNS then skips the finished runs and resumes the
 others from their checkpoints, row for row as if they had never stopped. A run
 directory that already exists in RUNS is left as it is (nothing written is lost).
