@@ -118,8 +118,11 @@ def serve_started() -> None:
             done, status = os.waitpid(pid, os.WNOHANG)
             if done:
                 path = running.pop(pid)  # written whole, then renamed: a poll never reads half of it
-                Path(path + ".tmp").write_text(str(os.waitstatus_to_exitcode(status)))
-                os.replace(path + ".tmp", path)
+                try:
+                    Path(path + ".tmp").write_text(str(os.waitstatus_to_exitcode(status)))
+                    os.replace(path + ".tmp", path)
+                except OSError:  # the test let go of its handle (its folder is gone): nobody asks
+                    pass
 
 
 class Started:
