@@ -159,22 +159,34 @@ class Started:
         return tuple(Path(self._tmp.name, k).read_text(errors="replace") for k in ("stdout", "stderr"))
 
 
-class Server:
-    """One server per test process, started on first use."""
+class _Client:
+    """A server of this module, one per test process and class, started on first use."""
+    proc = None
+    flags: tuple = ()  # the server's command-line flags
+
+    @classmethod
+    def _send(cls, argv, cwd, env, folder: str, names: tuple) -> tuple:
+        """Ask for `python <argv...>`, its files (empty until it writes them) in folder; (pid, paths)."""
+        if cls.proc is None or cls.proc.poll() is not None:
+            cls.proc = subprocess.Popen([sys.executable, "-m", "tests.forkserver", *cls.flags], cwd=ROOT,
+                                        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                                        env={**os.environ, "MUJOCO_GL": "disable"})
+        paths = {k: os.path.join(folder, k) for k in names}
+        for path in paths.values():
+            open(path, "w").close()
+        cls.proc.stdin.write(json.dumps({"argv": list(argv), "cwd": str(cwd), "env": dict(env), **paths}) + "\n")
+        cls.proc.stdin.flush()
+        return int(cls.proc.stdout.readline()), paths
+
+
+class Server(_Client):
+    """run()'s server: it replies with the pid, then with the exit status when the child ends."""
     proc = None
 
     @classmethod
     def run(cls, argv, cwd, env, timeout) -> subprocess.CompletedProcess:
-        if cls.proc is None or cls.proc.poll() is not None:
-            cls.proc = subprocess.Popen([sys.executable, "-m", "tests.forkserver"], cwd=ROOT, stdin=subprocess.PIPE,
-                                        stdout=subprocess.PIPE, text=True, env={**os.environ, "MUJOCO_GL": "disable"})
         with tempfile.TemporaryDirectory() as tmp:
-            paths = {k: os.path.join(tmp, k) for k in ("stdout", "stderr")}
-            for p in paths.values():
-                open(p, "w").close()
-            cls.proc.stdin.write(json.dumps({"argv": list(argv), "cwd": str(cwd), "env": dict(env), **paths}) + "\n")
-            cls.proc.stdin.flush()
-            pid = int(cls.proc.stdout.readline())
+            pid, paths = cls._send(argv, cwd, env, tmp, ("stdout", "stderr"))
             if not select.select([cls.proc.stdout], [], [], timeout)[0]:
                 os.kill(pid, 9)
                 cls.proc.stdout.readline()
@@ -184,23 +196,16 @@ class Server:
         return subprocess.CompletedProcess([sys.executable, *argv], code, text["stdout"], text["stderr"])
 
 
-class StartServer:
-    """start()'s server, one per test process, started on first use."""
+class StartServer(_Client):
+    """start()'s server (serve_started): it replies with the pid only."""
     proc = None
+    flags = ("--started",)
 
     @classmethod
     def start(cls, argv, cwd, env) -> Started:
-        if cls.proc is None or cls.proc.poll() is not None:
-            cls.proc = subprocess.Popen([sys.executable, "-m", "tests.forkserver", "--started"], cwd=ROOT,
-                                        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
-                                        env={**os.environ, "MUJOCO_GL": "disable"})
         tmp = tempfile.TemporaryDirectory()
-        paths = {k: os.path.join(tmp.name, k) for k in ("stdout", "stderr", "status")}
-        for path in paths.values():
-            open(path, "w").close()
-        cls.proc.stdin.write(json.dumps({"argv": list(argv), "cwd": str(cwd), "env": dict(env), **paths}) + "\n")
-        cls.proc.stdin.flush()
-        return Started(int(cls.proc.stdout.readline()), tmp, argv)
+        pid, _ = cls._send(argv, cwd, env, tmp.name, ("stdout", "stderr", "status"))
+        return Started(pid, tmp, argv)
 
 
 def start(argv, cwd=ROOT, env=None) -> Started:
