@@ -81,10 +81,10 @@ class Store:
         pre = self.key(prefix).rstrip("/") + "/"
         size = sum(src.stat().st_size for src in files.values())
         if self.directory is not None:
-            new = {self.directory / self.key(p) for p in files}
-            for old in (self.directory / pre).rglob("*") if (self.directory / pre).exists() else []:
-                if old.is_file() and old not in new:
-                    old.unlink()
+            keep = {self.key(p) for p in files}
+            for old in self.below(prefix):
+                if self.key(old) not in keep:
+                    (self.directory / self.key(old)).unlink()
             for dst, src in files.items():
                 out = self.directory / self.key(dst)
                 out.parent.mkdir(parents=True, exist_ok=True)

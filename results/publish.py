@@ -1,18 +1,20 @@
 """Copy a study's compact results into the repository: python -m results.publish SRC DST
 
 For every run directory below SRC (a sweep or study dir), DST/<the run's path below SRC>/
-gets .hydra/config.yaml (and overrides.yaml), summary.json, stages.json, eval.csv, provenance.json, rerun.json,
-trial.json if any, and metrics.csv, updates.csv, curriculum.csv (and a self-play run's away_updates.csv
-and ratings.csv) gzip-compressed (compare.py reads the .gz files as they are). An Optuna sweep's own files at SRC go to DST too: optuna_best.json, and
-its study storage optuna.journal gzip-compressed (python -m results.optuna_report reads the .gz).
+gets .hydra/config.yaml (and overrides.yaml), summary.json, stages.json, eval.csv, provenance.json,
+rerun.json, trial.json if any, and metrics.csv, updates.csv, curriculum.csv (and a self-play run's
+away_updates.csv and ratings.csv) gzip-compressed (compare.py reads the .gz files as they are). An
+Optuna sweep's own files at SRC go to DST too: optuna_best.json, and its study storage
+optuna.journal gzip-compressed (python -m results.optuna_report reads the .gz).
 Logs are left out. Runs without a
 summary.json (still running or killed) are copied too, so a table of a study in
 progress says which jobs are unfinished; run it again to refresh. Every file is
 written to a temporary file and renamed, so a publish killed midway leaves no half file.
 With --resumable, unfinished runs' checkpoints/last.pt (and a self-play run's pool/ snapshots)
 go to a checkpoint store (results/checkpoint_store.py: by default the git ref
-refs/stepwise/checkpoints, replaced at every publish, or --store DIR), never into DST: a running study published every 15 minutes adds its
-compact files to the history, not megabytes of checkpoints that the next publish replaces.
+refs/stepwise/checkpoints, replaced at every publish, or --store DIR), never into DST: a running
+study published every 15 minutes adds its compact files to the history, not megabytes of
+checkpoints that the next publish replaces.
 results.restore takes them back.
 """
 from __future__ import annotations
