@@ -40,6 +40,10 @@ class Transition:
     terminated: np.ndarray  # (N,) bool: ended by the task's rule (goal, own goal, ...)
     truncated: np.ndarray  # (N,) bool: cut by the time limit (the value may be bootstrapped)
     final_obs: np.ndarray  # (N, A, D) the observation after this step, before any reset
+    # (N,) bool: the environments whose step the agent learns from (None: all). An environment's
+    # episode is valid or not throughout: the away learner acts in every environment of a stage
+    # that mixes learned and scripted defenders, and learns only where its actions were played
+    valid: Optional[np.ndarray] = None
 
     @property
     def done(self) -> np.ndarray:

@@ -201,9 +201,11 @@ class PPO(Agent):
         x, u, logp, value, out = self.last
         reward = tr.reward.astype(np.float64)
         done = tr.done
+        valid = np.ones(self.num_envs, bool) if tr.valid is None else np.asarray(tr.valid, bool)
         if cfg.normalize_reward:  # gymnasium's NormalizeReward, as in CleanRL
             self.discounted = self.discounted * cfg.gamma + reward
-            self.ret_norm.update(self.discounted)
+            if valid.any():  # the returns of the steps it learns from only
+                self.ret_norm.update(self.discounted if tr.valid is None else self.discounted[valid])
             reward = reward / float(self.ret_norm.std)
             self.discounted[done] = 0.0
         reward = np.repeat(reward[:, None], x.shape[1], 1)  # the team reward, per attacker
@@ -216,13 +218,15 @@ class PPO(Agent):
             self.buf = {"x": torch.zeros((T,) + tuple(x.shape)), "u": torch.zeros((T,) + tuple(u.shape)),
                         "logp": torch.zeros((T,) + tuple(logp.shape)), "value": torch.zeros((T,) + tuple(value.shape)),
                         "out": torch.zeros((T,) + tuple(value.shape)),
-                        "reward": torch.zeros((T,) + reward.shape), "done": torch.zeros((T, N))}
+                        "reward": torch.zeros((T,) + reward.shape), "done": torch.zeros((T, N)),
+                        "valid": torch.ones((T, N), dtype=torch.bool)}
         t, b = self.cursor, self.buf
         b["x"][t], b["u"][t], b["logp"][t], b["value"][t], b["out"][t] = x, u, logp, value, out
         b["reward"][t] = torch.from_numpy(reward.astype(np.float32))
         b["done"][t] = torch.from_numpy(done.astype(np.float32))
+        b["valid"][t] = torch.from_numpy(valid)
         self.cursor += 1
-        self.env_steps += self.num_envs
+        self.env_steps += int(valid.sum())
         if self.cursor < cfg.rollout_steps:
             return None
         self.cursor = 0
@@ -253,6 +257,15 @@ class PPO(Agent):
         flat = lambda k, v=None: (b[k] if v is None else v).reshape((-1,) + tuple(b[k].shape[2:]))
         x, u, old_logp, old_out = flat("x"), flat("u"), flat("logp"), flat("out")
         adv, returns = flat("value", adv), flat("value", returns)
+        old_value = flat("value")
+        if not b["valid"].all():  # learn from the environments its actions were played in only
+            # (an episode boundary lies between an environment's scripted and learned episodes,
+            # so GAE above never mixes them)
+            keep = flat("valid")
+            if not keep.any():
+                return None
+            x, u, old_logp, old_out, adv, returns, old_value = (
+                v[keep] for v in (x, u, old_logp, old_out, adv, returns, old_value))
         if cfg.value_norm:
             self.value_norm.update(returns.numpy())
         total = x.shape[0]
@@ -293,7 +306,6 @@ class PPO(Agent):
                 break
         stats = {k: v / max(count, 1) for k, v in stats.items()}
         var = float(returns.var())
-        old_value = flat("value")
         stats["explained_variance"] = float("nan") if var == 0 else 1 - float((returns - old_value).var()) / var
         stats.update(std=float(self._std(1).detach().mean()), lr=self.opt.param_groups[0]["lr"],
                      epochs=epoch + 1)
@@ -336,4 +348,5 @@ class PPO(Agent):
         if self.buf is not None:  # back to the whole rollout (checkpoints before this held it all)
             T = self.cfg.rollout_steps
             self.buf = {k: torch.cat([v, v.new_zeros((T - len(v),) + tuple(v.shape[1:]))]) for k, v in self.buf.items()}
+            self.buf.setdefault("valid", torch.ones(self.buf["done"].shape, dtype=torch.bool))  # checkpoints before masks
         self.discounted, self.num_envs = s["discounted"].copy(), s["num_envs"]

@@ -168,7 +168,10 @@ class Reinforce(Agent):
         self.buf["reward"][self.cursor, envs] = tr.reward
         self.cursor += 1
         for i in np.flatnonzero(tr.done):
-            self._finish(i)
+            if tr.valid is None or tr.valid[i]:
+                self._finish(i)
+            else:  # an episode its actions were not played in: dropped
+                self.cursor[i] = 0
         return self._learn() if len(self.pending) >= self.cfg.episodes_per_update else None
 
     def _finish(self, i: int) -> None:

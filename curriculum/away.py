@@ -20,7 +20,9 @@ itself instead (curriculum/pool.py: snapshot_every, window, sampler uniform | pf
 
 Every episode with learned defenders is also an Elo game (curriculum/ratings.py); metrics.csv's
 `attackers` and `opponent` name who played it (the learner, "attackers" / "defenders", or a
-snapshot, "defenders#3"), as the policy playing when the episode ended.
+snapshot, "defenders#3"), as the policy playing when the episode ended. In a stage that mixes
+learned and scripted tasks it acts everywhere and learns and rates only where it played
+(Transition.valid).
 """
 from __future__ import annotations
 
@@ -253,14 +255,16 @@ class AwayTeam:
         team, k = self.frozen(), int(self.who[i])
         return tuple(player_id(t, k if t == team else 0) for t in TEAMS)
 
-    def episode_ended(self, i: int, attackers_won: bool) -> None:
-        """Env i's episode ended: a rated game, a result for the snapshot it was played against,
-        and the next episode's draw."""
-        attacker, defender = self.playing(i)
-        self.elo.game(attacker, defender, attackers_won)
-        team = self.frozen()
-        if self.pooled and team is not None and self.who[i]:
-            self.pools[team].record(int(self.who[i]), attackers_won == (team == "defenders"))
+    def episode_ended(self, i: int, attackers_won: bool, learned: bool = True) -> None:
+        """Env i's episode ended: a rated game and a result for the snapshot it was played
+        against (only if its defenders were learned, not a mixture's scripted task), and the
+        next episode's draw."""
+        if learned:
+            attacker, defender = self.playing(i)
+            self.elo.game(attacker, defender, attackers_won)
+            team = self.frozen()
+            if self.pooled and team is not None and self.who[i]:
+                self.pools[team].record(int(self.who[i]), attackers_won == (team == "defenders"))
         self._draw(i)
 
     def ratings_row(self) -> dict:
@@ -293,11 +297,12 @@ class AwayTeam:
             return self.agent.act(obs)
         return self.play("defenders", obs)
 
-    def step(self, obs, actions, reward, ev, final_obs):
-        """The defenders' step (reward (N,): theirs); stats when the away learner updated."""
+    def step(self, obs, actions, reward, ev, final_obs, valid=None):
+        """The defenders' step (reward (N,): theirs); stats when the away learner updated.
+        valid (N,) bool: the environments whose defenders it played (None: all)."""
         if not self.learns("defenders"):
             return None
-        return self.agent.step(Transition(obs, actions, reward, ev.terminated, ev.timeout, final_obs))
+        return self.agent.step(Transition(obs, actions, reward, ev.terminated, ev.timeout, final_obs, valid))
 
 
     def state_dict(self) -> dict:

@@ -198,9 +198,12 @@ class Orchestrator:
         self.saved_rng = np.random.default_rng([cfg.seed, 47])  # the saved defenders' sampled actions
         eval_kind = external([self.eval_task], "the final task")[0]
         self.eval_away = {"learn": None if self.away is None else self.away.agent, "saved": self.saved}.get(eval_kind)
-        self.labels = None if not self.external else [  # metrics.csv's `opponent`, per stage and task
-            [label(resolve(t.env.opponents, t.env.opponent_speed, t.env.defenders, t.env.max_defenders))
-             for t in tasks] for tasks in self.stage_tasks]
+        slots = [[resolve(t.env.opponents, t.env.opponent_speed, t.env.defenders, t.env.max_defenders)
+                  for t in tasks] for tasks in self.stage_tasks]
+        self.labels = None if not self.external else [[label(s) for s in st] for st in slots]  # metrics.csv's `opponent`
+        # per stage and task: are its defenders played from their own observations (a mixture may
+        # also hold scripted tasks, whose environments the away learner acts in but does not learn from)
+        self.learned_tasks = [np.array([any(x.learned for x in s) for s in st]) for st in slots]
 
     # --- the run ------------------------------------------------------------------
     def run(self) -> dict:
@@ -305,7 +308,8 @@ class Orchestrator:
             away_stats = None
             if away is not None:
                 away_reward = self.away_reward(reward.extrinsic(per_term), ev)
-                away_stats = away.step(away_obs, away_actions, away_reward, ev, env.away_final_obs)
+                valid = None if self.learned_tasks[si].all() else self.learned_tasks[si][ev.task]
+                away_stats = away.step(away_obs, away_actions, away_reward, ev, env.away_final_obs, valid)
                 away_acc += away_reward
                 away_obs = env.away_obs
             elif saved is not None:  # their return, as the away learner's would be
@@ -327,10 +331,13 @@ class Orchestrator:
                 if not self.external:
                     who = None
                 elif away is None:  # scripted or saved defenders in a self-play run
-                    who = ("attackers", self.labels[si][task], away_acc[i])
-                else:
+                    who = ("attackers", self.labels[si][task], away_acc[i] if self.learned_tasks[si][task] else 0.0)
+                elif self.learned_tasks[si][task]:
                     who = (*away.playing(i), away_acc[i])
                     away.episode_ended(i, success)
+                else:  # a mixture's task of scripted defenders: no rated game, no defenders' return
+                    who = (away.playing(i)[0], self.labels[si][task], 0.0)
+                    away.episode_ended(i, success, learned=False)
                 self._write_row(si, name, promo.count + 1, ev, i, acc[i], reward, int(length[i]), tasks[task].name, who)
                 acc[i], length[i], away_acc[i] = 0.0, 0, 0.0
                 promoted = promo.add(success, own=task < own)

@@ -148,8 +148,9 @@ def external(tasks: list, where: str) -> tuple:
     """(kind, count) for these tasks (a stage's, rehearsed ones included): kind is the opponent
     run.py plays their defenders with from the defenders' own observations (`learn`: the away
     learner, `saved`: a finished run's), None for scripted ones; count how many defenders it
-    plays. Every environment of a stage hands that player a step, so a stage's tasks are all of
-    one kind, with every slot alike and one defender count."""
+    plays. That player acts in every environment of the stage (its actions count only in its own
+    tasks; scripted tasks may sit beside them), so its tasks have one kind and one defender
+    count, and every slot of a task is alike."""
     from opponents import resolve
     learned, names = {}, set()
     for t in tasks:
@@ -160,10 +161,6 @@ def external(tasks: list, where: str) -> tuple:
                               "every defender of a task (give env.opponents: learn)")
         learned[t.name] = (True in kinds, t.env.defenders)
         names |= {s.name for s in slots if s.learned}
-    if len({k for k, _ in learned.values()}) > 1:
-        which = ", ".join(n for n, (k, _) in learned.items() if k)
-        raise ConfigError(f"{where}: tasks {which} have learned defenders and the others scripted ones; "
-                          "a stage's tasks (rehearsed ones included) are all `learn` or none")
     if len(names) > 1:
         raise ConfigError(f"{where}: `learn` and `saved` defenders in one stage; a stage plays one of them")
     counts = {d for k, d in learned.values() if k}

@@ -267,3 +267,31 @@ def test_ppo_min_std_is_a_floor_the_learned_std_cannot_fall_through():
     assert floored[0] >= 0.4 - 1e-6 and 0.35 < floored[1], floored
     with pytest.raises(ConfigError, match="agent.min_std=0.6"):
         make_agent({**SMALL["ppo"], "min_std": 0.6}, obs_dim=1, num_envs=16, act_dim=1)
+
+
+@pytest.mark.parametrize("name", ["reinforce", "ppo"])
+def test_a_learner_learns_only_from_the_environments_marked_valid(name):
+    """Environments 2 and 3 are invalid (a mixture's scripted tasks, where the away learner's actions
+    are not played): other observations, rewards and episode ends there change nothing it learns."""
+    def train(noise, valid):
+        agent = make_agent({**SMALL[name], "normalize_obs": False, "episodes_per_update": 4}
+                           if name == "reinforce" else {**SMALL[name], "normalize_obs": False},
+                           obs_dim=3, num_envs=4, seed=0)
+        base, other = np.random.default_rng(7), np.random.default_rng(noise)
+        updates = 0
+        for t in range(24):
+            obs, reward, done = base.normal(size=(4, 2, 3)), base.normal(size=4), np.full(4, t % 6 == 5)
+            obs[2:], reward[2:], done[2:] = other.normal(size=(2, 2, 3)), 10 * other.normal(size=2), other.random(2) < 0.3
+            a = agent.act(obs)
+            stats = agent.step(Transition(obs, a, reward, done, np.zeros(4, bool), obs, valid))
+            updates += stats is not None
+        return [p.detach().clone() for p in agent.parameters()], updates
+
+    mask = np.array([True, True, False, False])
+    (first, n), (second, _) = train(1, mask), train(2, mask)
+    assert n >= 2 and all(torch.equal(p, q) for p, q in zip(first, second))
+    every, _ = train(1, None)  # learning from all four moves the weights elsewhere
+    assert not all(torch.equal(p, q) for p, q in zip(first, every))
+    untouched, n = train(1, np.zeros(4, bool))  # nothing valid: no update at all
+    fresh = make_agent({**SMALL[name], "normalize_obs": False}, obs_dim=3, num_envs=4, seed=0).parameters()
+    assert n == 0 and all(torch.equal(p, q.detach()) for p, q in zip(untouched, fresh))

@@ -62,6 +62,42 @@ def test_the_defenders_observations_match_on_both_backends_across_resets(defende
     assert dones >= 4 and b.away_obs.shape == (2, defenders, layout.obs_dim(0, True, away=True))
 
 
+def alternating(n):
+    """draw_tasks for n environments: each plays its tasks 0 and 1 in turn (env 1 starts with 1)."""
+    count = np.arange(n)
+    def draw(ids):
+        k = count[ids] % 2
+        count[ids] += 1
+        return k
+    return draw
+
+
+def test_a_mixture_of_learned_and_scripted_defenders_matches_on_both_backends_and_plays_away_actions_only_where_learned():
+    from dataclasses import replace
+    from envs.config import model_config
+    tasks = [busy_env3(2, opponents="learn"), replace(busy_env3(2), opponents=["keeper", "chase"])]
+    cfg = model_config(tasks)
+    c, b, other = (ComposerVecEnv(cfg, 2, 3, tasks=tasks), BatchVecEnv(cfg, 2, 3, nthread=1, tasks=tasks),
+                   BatchVecEnv(cfg, 2, 3, nthread=1, tasks=tasks))
+    for env in (c, b, other):
+        env.draw_tasks = alternating(2)
+        env.reset()
+    rng, played = np.random.default_rng(5), set()
+    for t in range(150):
+        a, away = rng.uniform(-1, 1, (2, 2, 3)), rng.uniform(-1, 1, (2, 2, 3))
+        scripted = b.task == 1  # other's away actions differ where the defenders are scripted
+        elsewhere = np.where(scripted[:, None, None], rng.uniform(-1, 1, (2, 2, 3)), away)
+        oc, ec, _ = c.step(a, away)
+        ob, eb, _ = b.step(a, away)
+        oo, eo, _ = other.step(a, elsewhere)
+        np.testing.assert_allclose(ob, oc, atol=1e-7, err_msg=f"attackers, step {t}")
+        np.testing.assert_allclose(b.away_obs, c.away_obs, atol=1e-7, err_msg=f"defenders, step {t}")
+        np.testing.assert_array_equal(eb.task, ec.task)
+        np.testing.assert_array_equal(oo, ob)  # scripted defenders ignored the away actions
+        played |= {(i, int(k)) for i, k in enumerate(eb.task)}
+    assert played == {(0, 0), (0, 1), (1, 0), (1, 1)}  # both tasks in both environments
+
+
 def test_the_defenders_view_is_mirrored_and_their_pieces_are_where_the_layout_says():
     cfg = busy_env3(2, opponents="learn")
     env = BatchVecEnv(cfg, 1, 0, nthread=1)
@@ -383,3 +419,42 @@ def test_the_defenders_reward_from_terms_of_their_own_pays_each_episode_its_even
     for r in rows(out / "metrics.csv"):  # a goal ends its episode: at most one, plus a cent a step
         want = -10 * int(r["goal"]) + 0.01 * int(r["length"])
         assert float(r["away_return"]) == pytest.approx(want), r
+
+
+MIXED = """name: mixed_test
+stages:
+  mixed:
+    episodes: 40
+    env: {defenders: 2}
+    tasks:
+      learned: {env: {opponents: learn}}
+      scripted: {env: {opponents: [keeper, chase]}}
+"""
+
+
+def test_a_stage_mixing_learned_and_scripted_defenders_rates_only_the_learned_and_resumes_row_for_row(tmp_path):
+    """One stage, two tasks: learned defenders (with pools and pfsp) and scripted ones; killed, resumed."""
+    (tmp_path / "curriculum").mkdir()
+    (tmp_path / "curriculum" / "mixed_test.yaml").write_text(MIXED)
+    args = ["--config-dir", str(tmp_path), *(a for a in POOLED if not a.startswith("curriculum")),
+            "curriculum=mixed_test", "opponent.window=100"]  # no snapshot leaves: every game stays counted
+    ref, out = tmp_path / "ref", tmp_path / "killed"
+    res = run([*args, f"hydra.run.dir={ref}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    metrics = rows(ref / "metrics.csv")
+    learned = [r for r in metrics if r["task"] == "learned"]
+    scripted = [r for r in metrics if r["task"] == "scripted"]
+    assert learned and scripted and len(learned) + len(scripted) == 40
+    assert {r["opponent"] for r in scripted} == {"keeper+chase@1"} and all(r["away_return"] == "0.0" for r in scripted)
+    assert {r["opponent"].split("#")[0] for r in learned} == {"defenders"}
+    assert all(float(r["away_return"]) == -float(r["extrinsic"]) for r in learned)
+    # a rated game per episode of learned defenders, none for the scripted ones
+    last = {r["player"]: int(r["games"]) for r in rows(ref / "ratings.csv")}  # each player's last row
+    for side in ("attackers", "defenders"):
+        assert sum(g for p, g in last.items() if p.startswith(side)) == len(learned), side
+    assert rows(ref / "away_updates.csv") and rows(ref / "updates.csv")
+    proc = start([*args, f"hydra.run.dir={out}"])
+    kill_when(proc, out / "checkpoints" / "last.pt", lambda st: st["mid_stage"] and st["progress"]["episodes"] >= 12)
+    assert run([f"resume={out}"]).returncode == 0
+    for name in ("metrics.csv", "eval.csv", "updates.csv", "away_updates.csv", "ratings.csv"):
+        assert rows(out / name) == rows(ref / name), name
