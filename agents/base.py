@@ -5,6 +5,7 @@ owns when and how it learns. Per control step the orchestrator calls
 
     actions = agent.act(obs)              # (N, A, D) -> (N, A, act_dim) in [-1, 1]
     stats = agent.step(Transition(...))   # what happened; a dict if it learned, else None
+    update = agent.record(Transition(...))  # or: the same, the update (if due) left to run
 
 and around stages `start_stage(...)` / `end_stage()`. `policy(...)` acts for
 evaluation and changes nothing. An agent registers itself by name with its own
@@ -21,7 +22,7 @@ import contextlib
 import dataclasses
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any, Dict, Optional
+from typing import Any, Callable, Dict, Optional
 
 import numpy as np
 import torch
@@ -80,9 +81,15 @@ class Agent(ABC):
     def policy(self, obs: np.ndarray, greedy: bool, rng: np.random.Generator) -> np.ndarray:
         """Evaluation actions: no learning state changes, randomness from `rng` only."""
 
-    @abstractmethod
     def step(self, tr: Transition) -> Optional[Dict[str, float]]:
         """Take one step's transitions; learn if the agent decides to (then return its stats)."""
+        update = self.record(tr)
+        return None if update is None else update()
+
+    @abstractmethod
+    def record(self, tr: Transition) -> Optional[Callable[[], Dict[str, float]]]:
+        """Take one step's transitions; the update they make due, not yet run (None: none due),
+        so two learners' updates can run side by side (updates_side_by_side)."""
 
     def values(self, obs: np.ndarray) -> Optional[np.ndarray]:
         """The learner's estimate (N,) of the team's return from obs (N, A, D), in the reward's
@@ -110,6 +117,43 @@ class Agent(ABC):
 
     def finite(self) -> bool:
         return all(bool(np.isfinite(p.detach().float().numpy()).all()) for p in self.parameters())
+
+
+def updates_side_by_side(due: list) -> list:
+    """Run the updates `record` made due, [(agent, update or None), ...]; their stats in order.
+    Two at once with two threads for updates each (a self-play run's learners on two cores) run
+    on a Python thread each with one torch thread apiece: on these two cores that is 1.2-1.3x
+    faster than one after the other with two threads each (torch's small matrices scale poorly
+    across threads; docs/reference/benchmarks.md). Each update's numbers then are those of one thread."""
+    jobs = [(a, u) for a, u in due if u is not None]
+    if len(jobs) != 2 or min(a.update_threads for a, _ in jobs) < 2:
+        return [None if u is None else u() for _, u in due]
+    import threading
+    saved = [a.update_threads for a, _ in jobs]
+    out, errors = {}, []
+
+    def work(k, update):
+        try:
+            out[k] = update()
+        except BaseException as e:  # raised again below, in the caller's thread
+            errors.append(e)
+    before = torch.get_num_threads()  # each update sets and restores it: in two threads, restore it here
+    for a, _ in jobs:
+        a.update_threads = 1
+    try:
+        threads = [threading.Thread(target=work, args=(k, u)) for k, (_, u) in enumerate(jobs)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    finally:
+        for (a, _), n in zip(jobs, saved):
+            a.update_threads = n
+        torch.set_num_threads(before)
+    if errors:
+        raise errors[0]
+    results = iter([out[0], out[1]])
+    return [None if u is None else next(results) for _, u in due]
 
 
 AGENTS: Dict[str, tuple] = {}  # name -> (class, config dataclass)

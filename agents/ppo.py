@@ -186,13 +186,16 @@ class PPO(Agent):
         return SQUASH[self.cfg.squash](mean)
 
     # --- recording ----------------------------------------------------------------
-    def step(self, tr: Transition):
+    def record(self, tr: Transition):
         with torch.no_grad():
             next_value = self._record(tr)
         if next_value is None:
             return None
-        with self.update_context():
-            return self._update(next_value)
+
+        def update():
+            with self.update_context():
+                return self._update(next_value)
+        return update
 
     @torch.no_grad()
     def _record(self, tr: Transition) -> Optional[torch.Tensor]:

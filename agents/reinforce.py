@@ -154,7 +154,7 @@ class Reinforce(Agent):
         return np.tanh(self._sample(self._normalised(obs), greedy, rng)[0])
 
     # --- recording --------------------------------------------------------------
-    def step(self, tr: Transition):
+    def record(self, tr: Transition):
         x, u, logp = self.last
         if self.buf is None:
             shape = (self.max_steps, self.num_envs)
@@ -172,7 +172,7 @@ class Reinforce(Agent):
                 self._finish(i)
             else:  # an episode its actions were not played in: dropped
                 self.cursor[i] = 0
-        return self._learn() if len(self.pending) >= self.cfg.episodes_per_update else None
+        return self._learn if len(self.pending) >= self.cfg.episodes_per_update else None
 
     def _finish(self, i: int) -> None:
         """Environment i's episode ended: queue it, with its returns, for an update."""

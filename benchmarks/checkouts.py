@@ -2,7 +2,7 @@
 the training path costs or saves.
 
     python benchmarks/checkouts.py OTHER_CHECKOUT [--episodes 600] [--repeats 2] [--agent ppo]
-                                   [--defenders 0,2] [--envs 32] [--threads 2]
+                                   [--defenders 0,2] [--envs 32] [--threads 2] [--overrides "KEY=VALUE ..."]
 
 OTHER_CHECKOUT is a directory holding another version of stepwise (a `git worktree add` of an
 earlier commit); its run.py runs with this interpreter and imports that checkout's modules.
@@ -42,12 +42,14 @@ def main():
     p.add_argument("--defenders", default="0,2")
     p.add_argument("--envs", type=int, default=32)
     p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--overrides", default="", help="more run.py overrides, space-separated (env.opponents=learn)")
     a = p.parse_args()
     if not (a.other / "run.py").is_file():
         sys.exit(f"checkouts.py: error: {a.other} holds no run.py; give a checkout of stepwise")
     common = ["env=env3", f"agent={a.agent}", "curriculum=single", f"curriculum.stages.train.episodes={a.episodes}",
-              f"sim.num_envs={a.envs}", f"sim.nthread={a.threads}", "progress=false", "eval.every=0"]
-    print(f"python run.py, {a.episodes} episodes, {a.agent}, N={a.envs}, {a.threads} thread(s); control steps/s")
+              f"sim.num_envs={a.envs}", f"sim.nthread={a.threads}", "progress=false", "eval.every=0", *a.overrides.split()]
+    print(f"python run.py, {a.episodes} episodes, {a.agent}, N={a.envs}, {a.threads} thread(s)"
+          f"{', ' + a.overrides if a.overrides else ''}; control steps/s")
     print(f"| task | {a.other} | this checkout | this / other |")
     print("| --- | --- | --- | --- |")
     for d in map(int, a.defenders.split(",")):

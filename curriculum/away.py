@@ -297,12 +297,18 @@ class AwayTeam:
             return self.agent.act(obs)
         return self.play("defenders", obs)
 
-    def step(self, obs, actions, reward, ev, final_obs, valid=None):
-        """The defenders' step (reward (N,): theirs); stats when the away learner updated.
-        valid (N,) bool: the environments whose defenders it played (None: all)."""
+    def record(self, obs, actions, reward, ev, final_obs, valid=None):
+        """The defenders' step (reward (N,): theirs); the away learner's update it made due, not
+        yet run (agents.base: Agent.record), or None. valid (N,) bool: the environments whose
+        defenders it played (None: all)."""
         if not self.learns("defenders"):
             return None
-        return self.agent.step(Transition(obs, actions, reward, ev.terminated, ev.timeout, final_obs, valid))
+        return self.agent.record(Transition(obs, actions, reward, ev.terminated, ev.timeout, final_obs, valid))
+
+    def step(self, *args, **kwargs):
+        """record, and its update run: stats when the away learner updated."""
+        update = self.record(*args, **kwargs)
+        return None if update is None else update()
 
 
     def state_dict(self) -> dict:

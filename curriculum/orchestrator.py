@@ -18,7 +18,7 @@ import torch
 from tqdm import tqdm
 
 from agents import Transition, make_agent
-from agents.base import Agent
+from agents.base import Agent, updates_side_by_side
 from config_error import ConfigError
 from curriculum.away import AwayReward, AwayTeam, anchor_attackers, saved_team
 from curriculum.evaluation import panel, play_episodes
@@ -303,18 +303,20 @@ class Orchestrator:
             per_term = reward(ev)
             st["env_steps"] += n
             st["sim_seconds"] += n * dt
-            stats = None if not learns else self.agent.step(Transition(obs, actions, per_term.sum(1), ev.terminated,
-                                                                       ev.timeout, final_obs))
-            away_stats = None
+            update = None if not learns else self.agent.record(Transition(obs, actions, per_term.sum(1), ev.terminated,
+                                                                          ev.timeout, final_obs))
+            away_update = None
             if away is not None:
                 away_reward = self.away_reward(reward.extrinsic(per_term), ev)
                 valid = None if self.learned_tasks[si].all() else self.learned_tasks[si][ev.task]
-                away_stats = away.step(away_obs, away_actions, away_reward, ev, env.away_final_obs, valid)
+                away_update = away.record(away_obs, away_actions, away_reward, ev, env.away_final_obs, valid)
                 away_acc += away_reward
                 away_obs = env.away_obs
             elif saved is not None:  # their return, as the away learner's would be
                 away_acc += self.away_reward(reward.extrinsic(per_term), ev)
                 away_obs = env.away_obs
+            # both teams' updates, side by side when both are due (simultaneous self-play)
+            stats, away_stats = updates_side_by_side([(self.agent, update), (away and away.agent, away_update)])
             acc += per_term
             if scores is not None:
                 scores.record(length, values, per_term.sum(1))

@@ -295,3 +295,36 @@ def test_a_learner_learns_only_from_the_environments_marked_valid(name):
     untouched, n = train(1, np.zeros(4, bool))  # nothing valid: no update at all
     fresh = make_agent({**SMALL[name], "normalize_obs": False}, obs_dim=3, num_envs=4, seed=0).parameters()
     assert n == 0 and all(torch.equal(p, q.detach()) for p, q in zip(untouched, fresh))
+
+
+@pytest.mark.parametrize("name", ["reinforce", "ppo"])
+def test_two_updates_side_by_side_equal_each_alone_on_one_thread(name):
+    """A self-play run's two learners update on a thread each: the same weights as one after the
+    other with one torch thread, and every setting as it was."""
+    from agents.base import updates_side_by_side
+    cfg = {**SMALL[name], "episodes_per_update": 4} if name == "reinforce" else SMALL[name]
+
+    def due(seed, threads):
+        agent = make_agent(cfg, obs_dim=3, num_envs=4, seed=seed)
+        agent.update_threads = threads
+        rng = np.random.default_rng(seed)
+        for t in range(100):
+            obs = rng.normal(size=(4, 2, 3))
+            update = agent.record(Transition(obs, agent.act(obs), rng.normal(size=4), np.full(4, t % 4 == 3),
+                                             np.zeros(4, bool), obs))
+            if update is not None:
+                return agent, update
+        raise AssertionError("no update came due")
+
+    torch.set_num_threads(1)
+    alone = [due(s, 1) for s in (1, 2)]
+    stats_alone = [u() for _, u in alone]
+    pair = [due(s, 2) for s in (1, 2)]
+    torch.set_num_threads(2)
+    stats = updates_side_by_side([*pair, (None, None)])
+    assert stats[2] is None and [s.keys() for s in stats[:2]] == [s.keys() for s in stats_alone]
+    for (a, _), (b, _) in zip(alone, pair):
+        assert all(torch.equal(p, q) for p, q in zip(a.parameters(), b.parameters()))
+        assert b.update_threads == 2
+    assert torch.get_num_threads() == 2
+    torch.set_num_threads(1)
