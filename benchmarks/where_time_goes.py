@@ -6,12 +6,14 @@ For each agent and scenario it runs `python run.py` itself (Env 3, one stage, th
 environments, no evaluations) in a subprocess whose methods are wrapped in timers, and prints a
 table of each piece's own time (its callees' time excluded) as a share of the run loop:
 MuJoCo's physics (`mujoco.batch` rollout and forward), building the stage's environments
-(compiling the model), observations, events, scripted defenders, resets, the backend's own step code, reward terms, each learner's acting, recording
-and updates, metrics rows, checkpoints and the orchestrator's loop. Beside it: raw `mujoco.batch`
-stepping of the same model (throughput.py's ceiling: fresh random attacker controls, a control
-step's substeps in one call), measured before and after the run, so run.py's control steps/s
-read as a share of raw, and "physics only", the steps/s the run would make if every other piece
-took no time. A timer costs about a microsecond a call, a few percent of a run at most.
+(compiling the model), observations, events, scripted defenders, resets, the backend's own
+step code, reward terms, each learner's acting, recording and updates (a self-play run's two
+updates side by side are one piece, their wall time), metrics rows, checkpoints and the
+orchestrator's loop. Beside it: raw `mujoco.batch` stepping of the same model (throughput.py's
+ceiling: fresh random attacker controls, a control step's substeps in one call), measured
+before and after the run, so run.py's control steps/s read as a share of raw, and "physics
+only", the steps/s the run would make if every other piece took no time. A timer costs about a
+microsecond a call, a few percent of a run at most.
 """
 from __future__ import annotations
 
@@ -22,6 +24,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -45,6 +48,8 @@ PIECES = {
     "frozen play": [("agents.ppo", "PPO", "policy"), ("agents.reinforce", "Reinforce", "policy")],
     "record": [("agents.ppo", "PPO", "_record"), ("agents.reinforce", "Reinforce", "step")],
     "update": [("agents.ppo", "PPO", "_update"), ("agents.reinforce", "Reinforce", "_update")],
+    # a self-play run's two updates due at once, on a thread each: the wall time of both
+    "updates side by side (both teams)": [("curriculum.orchestrator", None, "updates_side_by_side")],
     "rows and logs": [("curriculum.orchestrator", "Orchestrator", "_write_row"),
                       ("curriculum.orchestrator", "Orchestrator", "_curriculum_row"),
                       ("curriculum.orchestrator", "Orchestrator", "_check"), ("curriculum.run_dir", "CsvLog", "write")],
@@ -66,8 +71,8 @@ class Timers:
 
         @functools.wraps(fn)
         def wrapper(*args, **kwargs):
-            if not timers.active:
-                return fn(*args, **kwargs)
+            if not timers.active or threading.current_thread() is not threading.main_thread():
+                return fn(*args, **kwargs)  # two updates side by side: their wall time is that piece's
             key = piece
             if piece in LEARNER_PIECES and args:
                 key = f"{piece} ({getattr(args[0], '_team', 'attackers')})"
