@@ -305,11 +305,6 @@ class AwayTeam:
             return None
         return self.agent.record(Transition(obs, actions, reward, ev.terminated, ev.timeout, final_obs, valid))
 
-    def step(self, *args, **kwargs):
-        """record, and its update run: stats when the away learner updated."""
-        update = self.record(*args, **kwargs)
-        return None if update is None else update()
-
 
     def state_dict(self) -> dict:
         return {"agent": self.agent.state_dict(), "schedule": {**self.state, "updates": dict(self.state["updates"])},

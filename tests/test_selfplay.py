@@ -178,12 +178,12 @@ def test_alternate_changes_only_the_learning_teams_parameters():
     ev = type("Ev", (), {"terminated": np.zeros(2, bool), "timeout": np.zeros(2, bool)})
     for _ in range(8):
         a = team.act(obs)
-        assert team.step(obs, a, np.ones(2), ev, obs) is None  # frozen: no transition taken
+        assert team.record(obs, a, np.ones(2), ev, obs) is None  # frozen: no transition taken
     assert all(np.array_equal(p.detach(), q) for p, q in zip(team.agent.parameters(), before))
     assert team.episodes_done(1) is None and team.episodes_done(1) == "defenders" and team.learns("defenders")
     team.agent.start_stage(2, 10, reset_optimizer=False)
-    stats = [team.step(obs, team.act(obs), np.ones(2), ev, obs) for _ in range(4)]
-    assert any(s is not None for s in stats)  # now it learns, and its weights move
+    due = [team.record(obs, team.act(obs), np.ones(2), ev, obs) for _ in range(4)]
+    assert [u() for u in due if u is not None]  # now it learns, and its weights move
     assert not all(np.array_equal(p.detach(), q) for p, q in zip(team.agent.parameters(), before))
 
 
