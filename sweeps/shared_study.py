@@ -1,6 +1,7 @@
 """What several sweeper processes on one study need: a machine-wide lock around counting and
-asking trials, failing the trials of sweepers that died (a dead pid on this host; in an RDB,
-stopped heartbeats from any host), and a sampler seed of each process's own.
+asking trials, taking over the trials of sweepers that died on this host (a dead pid: the trial
+runs again and resumes from its checkpoint) and failing those of sweepers elsewhere that stopped
+(in an RDB, stopped heartbeats), and a sampler seed of each process's own.
 """
 from __future__ import annotations
 
@@ -98,16 +99,19 @@ def fail_stale_trials(storage: optuna.storages.BaseStorage, study_id: int) -> Li
             if _fail(storage, trial_id, reason)]
 
 
-def fail_orphans(storage: optuna.storages.BaseStorage, study_id: int) -> List[int]:
-    """Fail, with the reason, RUNNING trials whose sweeper process on this host no longer
-    exists: at once, where heartbeats (RDB only) would take 2 intervals; the numbers failed."""
-    host, failed = socket.gethostname(), []
+def adopt_orphans(storage: optuna.storages.BaseStorage, study_id: int) -> List[int]:
+    """RUNNING trials whose sweeper process on this host no longer exists (killed, or its
+    session ended) become this sweeper's, to run again in their own run directories, where
+    run.py resumes them from their last checkpoint; the trial ids. Call it under ask_lock, so
+    two sweepers on this host never adopt one trial."""
+    host, mine = socket.gethostname(), []
     for t in storage.get_all_trials(study_id, deepcopy=False, states=(TrialState.RUNNING,)):
         name, _, pid = str(t.user_attrs.get(SWEEPER_ATTR, "")).partition(":")
-        if name == host and pid.isdigit() and not _alive(int(pid)) \
-                and _fail(storage, t._trial_id, f"its sweeper (pid {pid}) is gone"):
-            failed.append(t.number)
-    return failed
+        if name == host and pid.isdigit() and not _alive(int(pid)):
+            storage.set_trial_user_attr(t._trial_id, SWEEPER_ATTR, sweeper_id())
+            storage.set_trial_user_attr(t._trial_id, "resumed", int(t.user_attrs.get("resumed", 0)) + 1)
+            mine.append(t._trial_id)
+    return mine
 
 
 def _alive(pid: int) -> bool:

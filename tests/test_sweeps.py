@@ -224,19 +224,31 @@ def test_bad_sweeper_options_fail_before_any_trial(override, needle, tmp_path):
     assert not list(tmp_path.glob("trial_*"))
 
 
-def test_a_resumed_sweep_fails_the_trial_its_dead_sweeper_left_running(tmp_path):
-    import socket
-    storage = tmp_path / "optuna.journal"
-    study = optuna.create_study(study_name="stepwise", storage=open_storage(str(storage)), direction="maximize")
-    orphan = study.ask()
-    dead = subprocess.Popen([sys.executable, "-c", "pass"])
-    dead.wait()
-    orphan.set_user_attr("sweeper", f"{socket.gethostname()}:{dead.pid}")
-    res = run(SWEEP + ["hydra.sweeper.n_trials=2", f"hydra.sweep.dir={tmp_path}"])
+def test_a_sweep_run_again_resumes_the_trial_its_killed_sweeper_left_running_from_its_checkpoint(tmp_path):
+    """kill -9 of a sweeper mid-trial (a session's end); the same command again runs that trial on
+    from its checkpoint (the same number, params, rows and value as an uninterrupted sweep's) and
+    then the rest of the study."""
+    from tests.cli import kill_when
+    args = SWEEP + ["hydra.sweeper.n_trials=2", "curriculum.stages.train.episodes=24", "checkpoint_every=4"]
+    ref, out = tmp_path / "ref", tmp_path / "killed"
+    res = run(args + [f"hydra.sweep.dir={ref}"])
     assert res.returncode == 0, res.stderr[-2000:]
-    first, second = trials(storage)
-    assert first.state == TrialState.FAIL and f"pid {dead.pid}" in first.user_attrs["fail_reason"]
-    assert second.state == TrialState.COMPLETE and (tmp_path / "trial_1" / "summary.json").exists()
+    proc = start(args + [f"hydra.sweep.dir={out}"])
+    kill_when(proc, out / "trial_0" / "checkpoints" / "last.pt",
+              lambda st: st["mid_stage"] and st["progress"]["episodes"] >= 8)
+    assert not (out / "trial_0" / "summary.json").exists()
+    assert [t.state for t in trials(out / "optuna.journal")] == [TrialState.RUNNING]
+    res = run(args + [f"hydra.sweep.dir={out}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    log = res.stdout + res.stderr
+    assert "trial 0: its sweeper process is gone; run again, from its checkpoint" in log, log[-2000:]
+    assert "resuming from its checkpoint at episode" in log, log[-2000:]
+    (a, _), (b, second) = trials(ref / "optuna.journal"), trials(out / "optuna.journal")
+    assert b.state == second.state == TrialState.COMPLETE and b.user_attrs["resumed"] == 1
+    assert (b.number, b.params, b.values, b.intermediate_values) == (a.number, a.params, a.values, a.intermediate_values)
+    rows = lambda d: [{k: v for k, v in r.items() if k != "wall_seconds"}  # noqa: E731
+                      for r in csv.DictReader(open(d / "trial_0" / "metrics.csv"))]
+    assert rows(out) == rows(ref)
 
 
 def test_every_sampler_and_pruner_named_in_the_config_builds_and_runs():

@@ -23,7 +23,7 @@ from optuna.trial import TrialState
 
 from config_error import ConfigError
 from sweeps import space as search_space
-from sweeps.shared_study import (SWEEPER_ATTR, ask_lock, ask_trials, fail_orphans, fail_stale_trials, heartbeats,
+from sweeps.shared_study import (SWEEPER_ATTR, adopt_orphans, ask_lock, ask_trials, fail_stale_trials, heartbeats,
                                  sweeper_id, worker_seed)
 from sweeps.study import PRUNER_ATTR, is_url, make_pruner, make_sampler, open_storage
 
@@ -52,6 +52,7 @@ class OptunaSweeper(Sweeper):
         self.pruner = OmegaConf.to_container(pruner) if isinstance(pruner, DictConfig) else dict(pruner)
         self.params = dict(params or {})
         self.job_idx = 0
+        self.adopted: List[int] = []  # trial ids taken over from dead sweepers on this host, not yet run
 
     def setup(self, *, hydra_context, task_function, config) -> None:
         self.hydra_context, self.config = hydra_context, config
@@ -117,8 +118,6 @@ class OptunaSweeper(Sweeper):
             study.sampler = make_sampler(self.sampler["name"], self.sampler.get("options") or {}, own_seed,
                                          grid=grid)
         study.set_user_attr(PRUNER_ATTR, self.pruner)
-        for n in fail_orphans(storage, study._study_id):
-            log.info(f"trial {n}: its sweeper process is gone; marked failed")
         n_trials = self.n_trials if grid is None else min(self.n_trials, math.prod(len(v) for v in grid.values()))
         log.info(f"Optuna study {self.study_name!r} in {storage_spec}: {len(study.trials)} trials so far, "
                  f"{n_trials} in all; sampler {self.sampler['name']}, pruner {self.pruner['name']}")
@@ -144,8 +143,14 @@ class OptunaSweeper(Sweeper):
             for n in fail_stale_trials(storage, study._study_id):
                 log.info(f"trial {n}: no heartbeat, its sweeper stopped; marked failed")
             with ask_lock(storage_spec):  # count and ask as one step among this machine's sweepers
+                # trials a dead sweeper on this host left running go first: they resume where they stopped
+                self.adopted += adopt_orphans(storage, study._study_id)
+                trials = [optuna.trial.Trial(study, i) for i in self.adopted[:self.n_jobs]]
+                self.adopted = self.adopted[self.n_jobs:]
+                for t in trials:
+                    log.info(f"trial {t.number}: its sweeper process is gone; run again, from its checkpoint")
                 remaining = n_trials - len(study.get_trials(deepcopy=False))  # every state, other processes' too
-                trials = ask_trials(study, space.distributions, min(self.n_jobs, max(remaining, 0)))
+                trials += ask_trials(study, space.distributions, min(self.n_jobs - len(trials), max(remaining, 0)))
             if not trials:
                 break
             batch = []
