@@ -88,6 +88,10 @@ def _job(cfg: ExperimentConfig, run_dir: Path, claim) -> float:
     kind, found = previous(run_dir, cfg)
     if kind == "skip":
         log.info("%s already %s: skipped (objective %s)", run_dir, found["status"], found["objective"])
+        if cfg.trial.number is not None and found["status"] != "finished":  # a trial run again after its
+            # sweeper died before telling its end (sweeps/shared_study.py adopt_orphans): tell the same end
+            from optuna import TrialPruned
+            raise (TrialPruned if found["status"] == "pruned" else TrainingError)(found.get("reason", found["status"]))
         return float(found["objective"])
     claim.keep_hydra_files()  # this job's config: put back at its end if a refused job overwrote it
     checkpoint = found if kind == "resume" else None

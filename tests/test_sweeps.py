@@ -251,6 +251,33 @@ def test_a_sweep_run_again_resumes_the_trial_its_killed_sweeper_left_running_fro
     assert rows(out) == rows(ref)
 
 
+def test_a_trial_run_again_after_its_run_ended_unreported_is_told_the_end_its_run_dir_holds(tmp_path):
+    """The sweeper died after a trial's run wrote `pruned` and before it told the study: the trial,
+    run again, is pruned (not completed with the pruned run's objective)."""
+    import shutil
+    import socket
+    first = tmp_path / "first"
+    prune = ["hydra.sweeper.n_trials=1", "hydra.sweeper.pruner.name=threshold", "+hydra.sweeper.pruner.options.lower=1.1"]
+    res = run(SWEEP + prune + [f"hydra.sweep.dir={first}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    (done,) = trials(first / "optuna.journal")
+    assert done.state == TrialState.PRUNED
+    again = tmp_path / "again"  # the same trial, left RUNNING by a sweeper that is gone, its run dir ended
+    again.mkdir()
+    shutil.copytree(first / "trial_0", again / "trial_0")
+    study = optuna.create_study(study_name="stepwise", storage=open_storage(str(again / "optuna.journal")),
+                                direction="maximize")
+    study.enqueue_trial(done.params)
+    orphan = study.ask(done.distributions)
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    orphan.set_user_attr("sweeper", f"{socket.gethostname()}:{dead.pid}")
+    res = run(SWEEP + prune + [f"hydra.sweep.dir={again}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    (told,) = trials(again / "optuna.journal")
+    assert told.state == TrialState.PRUNED and told.params == done.params and told.user_attrs["resumed"] == 1
+
+
 def test_every_sampler_and_pruner_named_in_the_config_builds_and_runs():
     from sweeps.study import PRUNERS, SAMPLERS, make_pruner, make_sampler
     grid = {"x": [0, 1, 2, 3]}
