@@ -33,9 +33,9 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-# piece -> (module, owner, attribute) wrapped in the child; a learner's pieces get its team's name
+# piece -> (module, owner, attribute) wrapped in the child; a learner's pieces get its team's name;
+# the physics piece is mujoco.batch's own calls (_TimedBatch in child)
 PIECES = {
-    "physics (mujoco.batch)": [("envs.batch_backend", "_TimedBatch", None)],
     "observations": [("envs.batch_backend", "BatchVecEnv", "_observe")],
     "events": [("envs.batch_backend", None, "combine"), ("envs.batch_backend", None, "distances"),
                ("envs.batch_backend", None, "_inside"), ("envs.batch_backend", "BatchVecEnv", "_positions")],
@@ -46,7 +46,7 @@ PIECES = {
     "act": [("agents.ppo", "PPO", "act"), ("agents.reinforce", "Reinforce", "act"),
             ("agents.ppo", "PPO", "values"), ("agents.reinforce", "Reinforce", "values")],
     "frozen play": [("agents.ppo", "PPO", "policy"), ("agents.reinforce", "Reinforce", "policy")],
-    "record": [("agents.ppo", "PPO", "_record"), ("agents.reinforce", "Reinforce", "step")],
+    "record": [("agents.ppo", "PPO", "_record"), ("agents.reinforce", "Reinforce", "record")],
     "update": [("agents.ppo", "PPO", "_update"), ("agents.reinforce", "Reinforce", "_update")],
     # a self-play run's two updates due at once, on a thread each: the wall time of both
     "updates side by side (both teams)": [("curriculum.orchestrator", None, "updates_side_by_side")],
@@ -112,8 +112,6 @@ def child(out: str, run_args: list) -> None:
     for piece, targets in PIECES.items():
         for module, owner, attr in targets:
             mod = importlib.import_module(module)
-            if attr is None:
-                continue
             holder = mod if owner is None else getattr(mod, owner)
             setattr(holder, attr, timers.timed(getattr(holder, attr), piece))
     from envs.batch_backend import BatchVecEnv
