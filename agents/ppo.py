@@ -208,7 +208,7 @@ class PPO(Agent):
         if cfg.normalize_reward:  # gymnasium's NormalizeReward, as in CleanRL
             self.discounted = self.discounted * cfg.gamma + reward
             if valid.any():  # the returns of the steps it learns from only
-                self.ret_norm.update(self.discounted if tr.valid is None else self.discounted[valid])
+                self.ret_norm.update(self.discounted[valid])
             reward = reward / float(self.ret_norm.std)
             self.discounted[done] = 0.0
         reward = np.repeat(reward[:, None], x.shape[1], 1)  # the team reward, per attacker
