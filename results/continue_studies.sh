@@ -11,13 +11,16 @@
 # so what a sitting leaves behind is at most that old; at the end each study's status is printed.
 # SIGTERM or Ctrl-C stops it cleanly: each running job checkpoints at its last row, then every
 # study is published (exit status 143). RESULTS (default docs/results) is where published studies
-# live, RUNS (default runs/studies) where their run directories go.
+# live, RUNS (default runs/studies) where their run directories go, STORE (default: the git ref)
+# where unfinished jobs' checkpoints are kept: a directory to commit beside RESULTS where a new
+# sitting gets a fresh clone of main and nothing else (launcher.md, "When only main travels").
 set -u
 RESULTS=${RESULTS:-docs/results}
 RUNS=${RUNS:-runs/studies}
 EVERY=${EVERY:-900}
 LANES=${LANES:-2}
 PY=${PY:-.venv/bin/python}
+STORE_ARGS=(${STORE:+--store "$STORE"})
 RUN_PY=$(dirname "$0")/../run.py
 export MUJOCO_GL=${MUJOCO_GL:-disable}
 
@@ -31,7 +34,7 @@ studies() {  # "<published> <experiment>", once per study though several argumen
 
 publish_all() {
     studies "$@" | while read -r name study; do
-        [ ! -d "$RUNS/$study" ] || $PY -m results.publish "$RUNS/$study" "$RESULTS/$name" --resumable < /dev/null
+        [ ! -d "$RUNS/$study" ] || $PY -m results.publish "$RUNS/$study" "$RESULTS/$name" --resumable "${STORE_ARGS[@]}" < /dev/null
     done
 }
 
@@ -44,7 +47,7 @@ lane() {
 }
 
 studies "$@" | while read -r name study; do
-    [ ! -d "$RESULTS/$name" ] || $PY -m results.restore "$RESULTS/$name" "$RUNS/$study" < /dev/null
+    [ ! -d "$RESULTS/$name" ] || $PY -m results.restore "$RESULTS/$name" "$RUNS/$study" "${STORE_ARGS[@]}" < /dev/null
 done
 stop_publisher() {
     kill -STOP $publisher 2> /dev/null; pkill -P $publisher; kill -KILL $publisher 2> /dev/null  # and its sleep, which holds stdout

@@ -6,8 +6,11 @@ RUNS/<its path below PUBLISHED>/ with its config, summary, stages and eval files
 pool/) from the checkpoint store the publish used (results/checkpoint_store.py: the git ref by
 default, or --store DIR). Running the
 study's command with hydra.sweep.dir=RUNS then skips the finished runs and resumes the
-others from their checkpoints, row for row as if they had never stopped. A run
-directory that already exists in RUNS is left as it is (nothing written is lost).
+others from their checkpoints, row for row as if they had never stopped. A published Optuna
+search gets its study storage back too (optuna.journal, and optuna_best.json), so the same
+sweep command continues the search: its trials left running resume, the rest are asked anew.
+A run directory or journal that already exists in RUNS is left as it is (nothing written is
+lost). An unfinished run whose checkpoint the store lacks is named on stderr: it starts over.
 """
 from __future__ import annotations
 
@@ -18,18 +21,19 @@ import sys
 from pathlib import Path
 
 from curriculum.run_dir import CHECKPOINT, POOL
-from results.checkpoint_store import Store
+from results.checkpoint_store import REF, Store
 from results.load import run_dirs
 from results.publish import COMPRESS, COPY
 
 
 def restore(published: Path, runs: Path, store: Path = None) -> tuple:
-    """(restored, kept): the run directories written, and those already in `runs` and left alone."""
+    """(restored, kept, lacking): the run directories written, those already in `runs` and left
+    alone, and the unfinished ones written without a checkpoint (the store had none for them)."""
     found = run_dirs(published)
     if not found:
         raise SystemExit(f"restore: error: {published}: no published runs in it")
     stored = Store(published, store)
-    restored, kept = [], []
+    restored, kept, lacking = [], [], []
     for run in found:
         out = runs / run.relative_to(published)
         if out.exists():
@@ -48,13 +52,29 @@ def restore(published: Path, runs: Path, store: Path = None) -> tuple:
                     out_file = tmp / Path(path).resolve().relative_to(run.resolve())
                     out_file.parent.mkdir(parents=True, exist_ok=True)
                     out_file.write_bytes(data)
+            if not (tmp / CHECKPOINT).exists():
+                lacking.append(out)
         for name in COMPRESS:
             if (run / f"{name}.gz").exists():
                 with gzip.open(run / f"{name}.gz", "rb") as f, open(tmp / name, "wb") as g:
                     shutil.copyfileobj(f, g)
         tmp.rename(out)
         restored.append(out)
-    return restored, kept
+    _restore_search(published, runs)
+    return restored, kept, lacking
+
+
+def _restore_search(published: Path, runs: Path) -> None:
+    """A published Optuna search's storage and best trials back beside its trials' run dirs."""
+    journal = runs / "optuna.journal"
+    if (published / "optuna.journal.gz").exists() and not journal.exists():
+        tmp = journal.with_name(journal.name + ".restoring")
+        with gzip.open(published / "optuna.journal.gz", "rb") as f, open(tmp, "wb") as g:
+            shutil.copyfileobj(f, g)
+        tmp.rename(journal)
+    best = runs / "optuna_best.json"
+    if (published / "optuna_best.json").exists() and not best.exists():
+        shutil.copyfile(published / "optuna_best.json", best)
 
 
 def main(argv=None) -> int:
@@ -67,10 +87,15 @@ def main(argv=None) -> int:
     if not args.published.is_dir():
         print(f"restore: error: {args.published}: no such directory", file=sys.stderr)
         return 2
-    restored, kept = restore(args.published, args.runs, args.store)
+    restored, kept, lacking = restore(args.published, args.runs, args.store)
     unfinished = sum((r / CHECKPOINT).exists() for r in restored)
     print(f"restored {len(restored)} runs to {args.runs} ({unfinished} to resume from a checkpoint)"
           + (f"; {len(kept)} already there, left as they are" if kept else ""))
+    if lacking:  # published --resumable elsewhere, or with --store DIR that was not given here
+        where = args.store or "the git ref " + REF
+        print(f"restore: warning: {len(lacking)} unfinished runs have no checkpoint in {where} and start "
+              f"over: {', '.join(r.name for r in lacking)} (published with --store DIR? give the same "
+              "--store here)", file=sys.stderr)
     return 0
 
 

@@ -25,11 +25,20 @@ from optuna.trial import TrialState
 from sweeps.study import is_url
 
 log = logging.getLogger(__name__)
-SWEEPER_ATTR = "sweeper"  # trial user attr host:pid, to find trials whose sweeper died
+SWEEPER_ATTR = "sweeper"  # trial user attr host:pid:boot, to find trials whose sweeper died
+
+
+def _boot() -> str:
+    """This boot's id (Linux), so a pid recorded before a restart is not taken for a live
+    process that reuses the number (a new sitting often runs on a freshly booted machine)."""
+    try:
+        return Path("/proc/sys/kernel/random/boot_id").read_text().strip()
+    except OSError:
+        return ""
 
 
 def sweeper_id() -> str:
-    return f"{socket.gethostname()}:{os.getpid()}"
+    return f"{socket.gethostname()}:{os.getpid()}:{_boot()}"
 
 
 @contextlib.contextmanager
@@ -106,8 +115,9 @@ def adopt_orphans(storage: optuna.storages.BaseStorage, study_id: int) -> List[i
     two sweepers on this host never adopt one trial."""
     host, mine = socket.gethostname(), []
     for t in storage.get_all_trials(study_id, deepcopy=False, states=(TrialState.RUNNING,)):
-        name, _, pid = str(t.user_attrs.get(SWEEPER_ATTR, "")).partition(":")
-        if name == host and pid.isdigit() and not _alive(int(pid)):
+        name, pid, boot = (str(t.user_attrs.get(SWEEPER_ATTR, "")).split(":") + ["", ""])[:3]
+        gone = pid.isdigit() and (boot and boot != _boot() or not _alive(int(pid)))  # another boot: gone
+        if name == host and gone:
             storage.set_trial_user_attr(t._trial_id, SWEEPER_ATTR, sweeper_id())
             storage.set_trial_user_attr(t._trial_id, "resumed", int(t.user_attrs.get("resumed", 0)) + 1)
             mine.append(t._trial_id)

@@ -192,7 +192,12 @@ def test_a_study_published_resumable_mid_job_restores_elsewhere_and_continues_ro
     res = forkserver.run(["-m", "results.restore", str(pub), str(again)], cwd=ROOT,
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr[-2000:]
-    assert "restored 2 runs" in res.stdout and "1 to resume" in res.stdout
+    assert "restored 2 runs" in res.stdout and "1 to resume" in res.stdout and "warning" not in res.stderr
+    # a fresh clone that has only main: the ref is not there; the restore says which job starts over
+    res = forkserver.run(["-m", "results.restore", str(pub), str(tmp_path / "clone"), "--store", str(tmp_path / "none")],
+                         cwd=ROOT, capture_output=True, text=True)
+    assert res.returncode == 0 and "0 to resume" in res.stdout, res.stderr
+    assert f"1 unfinished runs have no checkpoint in {tmp_path / 'none'} and start over: {killed.name}" in res.stderr
     done = again / done.name
     assert rows(done / "metrics.csv") == rows(sweep / done.name / "metrics.csv")
     before = digests(done)
@@ -298,7 +303,7 @@ def test_sigterm_to_continue_studies_checkpoints_each_running_job_at_its_last_ro
             "eval.every=4": "eval.every=100", "checkpoint_every=4": "checkpoint_every=1000"}
     spec = "tiny:" + ":".join(["paper_env2", *[long.get(a, a) for a in STUDY[2:]], "seed=0,1"])
     env = {**os.environ, "RESULTS": str(tmp_path / "published"), "RUNS": str(tmp_path / "runs"),
-           "PY": sys.executable, "MUJOCO_GL": "disable"}
+           "STORE": str(tmp_path / "carried"), "PY": sys.executable, "MUJOCO_GL": "disable"}
     proc = subprocess.Popen([str(script), spec], cwd=ROOT, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     metrics = lambda: list((tmp_path / "runs" / "paper_env2").glob("*seed=*/metrics.csv"))
@@ -313,7 +318,8 @@ def test_sigterm_to_continue_studies_checkpoints_each_running_job_at_its_last_ro
     assert "Killed" not in out  # the publisher is disowned: bash reports nothing when it is killed
     published = sorted((tmp_path / "published" / "tiny").glob("*seed=*"))
     assert len(published) == 2
-    store = Store(tmp_path / "published" / "tiny")  # in no repository: .stepwise-checkpoints/ beside it
+    store = Store(tmp_path / "published" / "tiny", tmp_path / "carried")  # STORE: the directory given
+    assert not (tmp_path / "published" / ".stepwise-checkpoints").exists()
     for job in published:  # each run's own directory and its stored checkpoint end at its last row
         own = tmp_path / "runs" / "paper_env2" / job.name
         data = store.fetch(job / "checkpoints" / "last.pt")

@@ -225,18 +225,24 @@ def test_bad_sweeper_options_fail_before_any_trial(override, needle, tmp_path):
 
 
 def test_a_sweep_run_again_resumes_the_trial_its_killed_sweeper_left_running_from_its_checkpoint(tmp_path):
-    """kill -9 of a sweeper mid-trial (a session's end); the same command again runs that trial on
+    """kill -9 of a sweeper mid-trial (a session's end); the search published --resumable and
+    restored into a new directory (a fresh checkout); the same command there runs that trial on
     from its checkpoint (the same number, params, rows and value as an uninterrupted sweep's) and
     then the rest of the study."""
     from tests.cli import kill_when
     args = SWEEP + ["hydra.sweeper.n_trials=2", "curriculum.stages.train.episodes=24", "checkpoint_every=4"]
-    ref, out = tmp_path / "ref", tmp_path / "killed"
+    ref, killed, out = tmp_path / "ref", tmp_path / "killed", tmp_path / "restored"
     res = run(args + [f"hydra.sweep.dir={ref}"])
     assert res.returncode == 0, res.stderr[-2000:]
-    proc = start(args + [f"hydra.sweep.dir={out}"])
-    kill_when(proc, out / "trial_0" / "checkpoints" / "last.pt",
+    proc = start(args + [f"hydra.sweep.dir={killed}"])
+    kill_when(proc, killed / "trial_0" / "checkpoints" / "last.pt",
               lambda st: st["mid_stage"] and st["progress"]["episodes"] >= 8)
-    assert not (out / "trial_0" / "summary.json").exists()
+    assert not (killed / "trial_0" / "summary.json").exists()
+    pub, store = tmp_path / "published", tmp_path / "store"
+    res = run(["results.publish", str(killed), str(pub), "--resumable", "--store", str(store)], script="-m")
+    assert res.returncode == 0, res.stderr[-2000:]
+    res = run(["results.restore", str(pub), str(out), "--store", str(store)], script="-m")
+    assert res.returncode == 0 and "1 to resume" in res.stdout and "warning" not in res.stderr, res.stderr
     assert [t.state for t in trials(out / "optuna.journal")] == [TrialState.RUNNING]
     res = run(args + [f"hydra.sweep.dir={out}"])
     assert res.returncode == 0, res.stderr[-2000:]
@@ -252,8 +258,9 @@ def test_a_sweep_run_again_resumes_the_trial_its_killed_sweeper_left_running_fro
 
 
 def test_a_trial_run_again_after_its_run_ended_unreported_is_told_the_end_its_run_dir_holds(tmp_path):
-    """The sweeper died after a trial's run wrote `pruned` and before it told the study: the trial,
-    run again, is pruned (not completed with the pruned run's objective)."""
+    """The sweeper died after a trial's run wrote `pruned` and before it told the study (and the
+    machine was booted again since, so its pid now names another process): the trial, run again,
+    is pruned (not completed with the pruned run's objective)."""
     import shutil
     import socket
     first = tmp_path / "first"
@@ -269,9 +276,8 @@ def test_a_trial_run_again_after_its_run_ended_unreported_is_told_the_end_its_ru
                                 direction="maximize")
     study.enqueue_trial(done.params)
     orphan = study.ask(done.distributions)
-    dead = subprocess.Popen([sys.executable, "-c", "pass"])
-    dead.wait()
-    orphan.set_user_attr("sweeper", f"{socket.gethostname()}:{dead.pid}")
+    # its sweeper ran before this machine booted: its pid is a live process's now (this one's)
+    orphan.set_user_attr("sweeper", f"{socket.gethostname()}:{os.getpid()}:an-earlier-boot")
     res = run(SWEEP + prune + [f"hydra.sweep.dir={again}"])
     assert res.returncode == 0, res.stderr[-2000:]
     (told,) = trials(again / "optuna.journal")
