@@ -97,6 +97,12 @@ class Agent(ABC):
         by the learner's error (curriculum=plr); None: this agent has no value function."""
         return None
 
+    def mid_rollout(self) -> int:
+        """Steps recorded towards a fixed-length rollout not yet learned from (0: none, or no
+        fixed rollouts). A stopped run goes on to the rollout's end before its checkpoint, which
+        then holds no partial rollout (PPO's is over half of its checkpoint's bytes)."""
+        return 0
+
     @abstractmethod
     def start_stage(self, num_envs: int, max_steps: int, reset_optimizer: bool) -> None:
         """Fresh environments begin; weights carry over."""

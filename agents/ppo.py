@@ -327,6 +327,9 @@ class PPO(Agent):
         return 0.5 * loss.mean()
 
     # --- checkpointing ----------------------------------------------------------
+    def mid_rollout(self) -> int:
+        return self.cursor
+
     def state_dict(self) -> dict:
         return {"actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
                 "log_std": self.log_std.detach().clone(), "opt": self.opt.state_dict(),

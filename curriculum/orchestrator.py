@@ -41,6 +41,7 @@ CURRICULUM_COLUMNS = ["row", "episode", "stage", "stage_name", "sampler", "rehea
 EVAL_COLUMNS = ["eval", "episode", "stage", "stage_name", "final_stage_episode", "env_steps", "sim_seconds",
                 "success_rate", "mean_return", "mean_length"]
 PANEL_COLUMNS = ["success", "return", "length"]  # per member of eval.opponents: success_<member>, ...
+STOP_WAIT = 512  # control steps a stopped run goes on for at most, waiting for a rollout's end
 
 
 class TrainingError(RuntimeError):
@@ -288,7 +289,7 @@ class Orchestrator:
         promo.before = st["stage_start"][name] - 1  # the run's episodes before the stage (total_episodes)
         rate_t0, rate_steps = time.time(), 0
         next_checkpoint = (st["episodes"] // cfg.checkpoint_every + 1) * cfg.checkpoint_every
-        promoted = None
+        promoted, stop_steps = None, 0
         while promoted is None:
             learns = away is None or away.learns("attackers")  # with scripted defenders the attackers always learn
             actions = self.agent.act(obs) if learns else away.play("attackers", obs)
@@ -362,6 +363,11 @@ class Orchestrator:
                     self._ratings()
             if eval_due:
                 self._evaluate(si, name, promo.count)
+            stop_steps += bool(self.stop.signum)
+            # a stop waits (a rollout at most) for the learners' updates, so its checkpoint holds
+            # no partial rollout: smaller, where a checkpoint travels (results.publish --resumable)
+            stopping = bool(self.stop.signum) and (promoted is not None or not hasattr(env, "state_dict")
+                                                   or stop_steps > STOP_WAIT or not self._mid_rollout(learns, away))
             if promoted:
                 st["stage_log"].append({"name": name, "index": si, "first_episode": st["stage_start"][name],
                                         "last_episode": st["episodes"], "episodes": promo.count,
@@ -371,14 +377,19 @@ class Orchestrator:
                 self.progress.message(f"stage '{name}' ended after {promo.count} episodes: rule "
                                       f"'{promoted}' (success {promo.success_rate():.1%} over the window)")
                 self._checkpoint(None, None, None, None, None)
-            elif st["episodes"] >= next_checkpoint or self.stop.signum:
+            elif st["episodes"] >= next_checkpoint or stopping:
                 self._checkpoint(env, obs, acc, length, promo, sampler, draw_rng, scores, (away_obs, away_acc))
                 next_checkpoint += cfg.checkpoint_every  # a stop's checkpoint ends the run: no next one
-            if self.stop.signum:
+            if stopping:
                 self._stopped(env)
             self.progress.update(name, st["episodes"], promo.success_rate(),
                                  rate_steps / max(time.time() - rate_t0, 1e-9))
         env.close()
+
+    def _mid_rollout(self, learns: bool, away) -> bool:
+        """Is a learner that records this stage's steps inside a fixed-length rollout?"""
+        return bool(learns and self.agent.mid_rollout()) or bool(
+            away is not None and away.learns("defenders") and away.agent.mid_rollout())
 
     def _stopped(self, env) -> None:
         where = (f"its checkpoint at episode {self.state['episodes']}" if hasattr(env, "state_dict")

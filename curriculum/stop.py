@@ -1,4 +1,5 @@
-"""SIGTERM or Ctrl-C ends a run at its next control step with a checkpoint, so nothing is lost:
+"""SIGTERM or Ctrl-C ends a run at its next control step (PPO's: at its rollout's end) with a
+checkpoint, so nothing is lost:
 a cluster's time limit, a sitting's end or an impatient user all leave a run that `resume=`
 (or the same multirun command) continues exactly. A second Ctrl-C stops at once."""
 from __future__ import annotations

@@ -139,22 +139,25 @@ def test_kill_and_resume_matches_the_uninterrupted_run_row_for_row(agent, logger
         assert "perf/env_steps_per_s" in tb or len(metrics) < 100
 
 
-LONG_STAGE = REINFORCE + ["curriculum.stages.one_defender.episodes=120", "checkpoint_every=1000"]
+LONG = ["curriculum.stages.one_defender.episodes=120", "checkpoint_every=1000"]
+LONG_STAGE = {"reinforce": REINFORCE + LONG, "ppo": PPO + ["agent.rollout_steps=40"] + LONG}
 
 
 @pytest.fixture(scope="module")
-def long_stage_run(tmp_path_factory):
-    return finished_run(tmp_path_factory, "long_stage", LONG_STAGE)[0]
+def long_stage_run(tmp_path_factory, agent):
+    return finished_run(tmp_path_factory, f"long_stage_{agent}", LONG_STAGE[agent])[0]
 
 
-@pytest.mark.parametrize("signame,status", [("SIGTERM", -15), ("SIGINT", 130)])
+@pytest.mark.parametrize("signame,status,agent", [("SIGTERM", -15, "reinforce"), ("SIGINT", 130, "reinforce"),
+                                                  ("SIGTERM", -15, "ppo")], scope="module")
 def test_sigterm_or_ctrl_c_stops_a_run_with_a_checkpoint_at_its_last_row_and_resume_matches(
-        signame, status, long_stage_run, tmp_path):
+        signame, status, agent, long_stage_run, tmp_path):
     import signal
     import time
+    ref = long_stage_run
     out = tmp_path / "stopped"
     # no scheduled mid-stage checkpoint (checkpoint_every=1000): resume finds the one the signal wrote
-    proc = start([*TINY, *LONG_STAGE, f"hydra.run.dir={out}"])
+    proc = start([*TINY, *LONG_STAGE[agent], f"hydra.run.dir={out}"])
     deadline = time.time() + 300
     while time.time() < deadline and proc.poll() is None and not (
             (out / "metrics.csv").exists() and len(rows(out / "metrics.csv")) >= 40):  # well into stage 1
@@ -167,13 +170,15 @@ def test_sigterm_or_ctrl_c_stops_a_run_with_a_checkpoint_at_its_last_row_and_res
     ck = read_checkpoint(out / "checkpoints" / "last.pt", "test")
     kept = len(rows(out / "metrics.csv"))
     assert 40 <= kept < 130 and ck["mid_stage"] and ck["progress"]["episodes"] == kept  # nothing lost
+    if agent == "ppo":  # it went on to its rollout's end: the checkpoint holds no partial rollout
+        assert ck["agent"]["cursor"] == 0 and all(len(v) == 0 for v in ck["agent"]["buf"].values())
     assert f"stepwise: stopped by {signame} at episode {kept}; python run.py resume={out}" in stderr
     assert "Traceback" not in stderr
     res = run([f"resume={out}"])
     assert res.returncode == 0, res.stderr[-2000:]
-    assert without_wall(rows(out / "metrics.csv")) == without_wall(rows(long_stage_run / "metrics.csv"))
-    assert rows(out / "updates.csv") == rows(long_stage_run / "updates.csv")
-    assert rows(out / "eval.csv") == rows(long_stage_run / "eval.csv")
+    assert without_wall(rows(out / "metrics.csv")) == without_wall(rows(ref / "metrics.csv"))
+    assert rows(out / "updates.csv") == rows(ref / "updates.csv")
+    assert rows(out / "eval.csv") == rows(ref / "eval.csv")
 
 
 def snapshot(d: Path):
