@@ -29,10 +29,14 @@ def _child(req: dict) -> None:
     and environment, then exit."""
     import atexit
     import runpy
+    import signal
     import threading
     import traceback
     code = 1
     try:
+        # Ctrl-C as in a python started from a terminal: a suite started in the background
+        # (`nohup pytest &`) inherits SIGINT ignored, and a run must not inherit that from it
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         os.chdir(req["cwd"])
         os.environ.clear()
         os.environ.update(req["env"])
