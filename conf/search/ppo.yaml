@@ -1,40 +1,14 @@
 # @package _global_
-# Tune PPO's own settings on Env 3's first stage (0 defenders) with the paper's shaping, at the
-# size of the learnability target (>= 0.8 evaluated success within 5000 episodes), with pruning:
+# Tune PPO's own settings (conf/search_space/ppo.yaml: Env 3, 0 defenders, 5000 episodes a
+# trial), pruned by the median rule on the evaluations:
 #   python run.py -m search=ppo hydra.sweeper.workers=2 sim.nthread=1 progress=false
 # Validate the best on fresh seeds (the search runs seed 0): docs/results/README.md, search_ppo_env3.
-# Change a space with a plain override, e.g. 'agent.lr=tag(log,interval(1e-4,1e-3))'.
 defaults:
-  - override /hydra/sweeper: optuna
-  - override /curriculum: single
-  - override /agent: ppo
-  - override /reward: shaped
-
-curriculum:
-  stages:
-    train:
-      episodes: 5000
-      env: {defenders: 0}
-eval:
-  every: 500
-  episodes: 64
+  - /search_space: ppo
 
 hydra:
   sweeper:
     study_name: ppo
-    n_trials: 40
     pruner:
       name: median
       options: {n_startup_trials: 6, n_warmup_steps: 1500}
-    params:
-      agent.lr: tag(log, interval(1e-4, 1e-3))
-      agent.epochs: choice(4, 8, 12)
-      agent.minibatches: choice(4, 8, 16)
-      agent.ent_coef: choice(0.0, 0.003, 0.01)
-      agent.gamma: choice(0.98, 0.99, 0.995)
-      agent.gae_lambda: choice(0.9, 0.95, 0.98)
-      agent.init_std: interval(0.3, 1.0)
-      agent.min_std: choice(0.0, 0.1, 0.2)
-      agent.squash: choice(tanh, clip)
-      agent.clip_value: choice(true, false)
-      agent.bootstrap_truncated: choice(true, false)
