@@ -7,7 +7,8 @@ It takes the overrides `python run.py -m` takes and lists the same jobs (Hydra's
 comma lists and range()), each with its run directory's state: finished (or pruned, failed),
 running (the pid holding its lock), stopped (its checkpoint's episode: the rows after it are
 replayed on resume) or not started. A job's pace is its episodes per minute of its own wall time
-over its last 1000 episodes; a job without rows is given the median pace of its condition's
+over its last 1000 episodes (the median of their 100-episode stretches, so a pause, SIGSTOP or a
+machine asleep, does not read as a slow job); a job without rows is given the median pace of its condition's
 other seeds, or of the whole study's jobs if none has rows. Nothing is
 written and no lock is taken, so it is safe beside a running study.
 """
@@ -24,6 +25,7 @@ from typing import List, Optional
 
 ROOT = Path(__file__).resolve().parent.parent
 PACE_WINDOW = 1000  # episodes the pace is measured over
+PACE_STRETCH = 100  # ... as the median of its stretches of this many episodes
 
 
 @dataclass
@@ -120,6 +122,16 @@ def job_of(overrides: List[str]) -> Job:
     return Job(name=path.name, path=path, planned=planned_episodes(exp.curriculum))
 
 
+def pace(rows: list) -> Optional[float]:
+    """Episodes per minute of wall time over rows: the median over stretches of PACE_STRETCH
+    episodes (a stretch holding a pause is one outlier), or over all of them if fewer."""
+    ends = list(range(0, len(rows), PACE_STRETCH)) + [len(rows) - 1]
+    stretches = [(rows[a], rows[b]) for a, b in zip(ends, ends[1:]) if b - a >= min(PACE_STRETCH, len(rows) - 1)]
+    paces = [60 * (b["episode"] - a["episode"]) / (b["wall_seconds"] - a["wall_seconds"])
+             for a, b in stretches if b["wall_seconds"] > a["wall_seconds"]]
+    return statistics.median(paces) if paces else None
+
+
 def read_state(job: Job) -> Job:
     """job with what its run directory holds (read only)."""
     from results.load import read_csv
@@ -129,9 +141,7 @@ def read_state(job: Job) -> Job:
     job.episodes = int(rows[-1]["episode"]) if rows else 0
     evals = [r for r in read_csv(job.path / "eval.csv") if isinstance(r.get("success_rate"), float)]
     job.last_eval = evals[-1]["success_rate"] if evals else None
-    recent = rows[-PACE_WINDOW:]
-    if len(recent) > 1 and recent[-1]["wall_seconds"] > recent[0]["wall_seconds"]:
-        job.pace = 60 * (recent[-1]["episode"] - recent[0]["episode"]) / (recent[-1]["wall_seconds"] - recent[0]["wall_seconds"])
+    job.pace = pace(rows[-PACE_WINDOW:])
     if summary.exists():
         job.state = json.loads(summary.read_text()).get("status", "finished")
         job.resume_from = job.episodes

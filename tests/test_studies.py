@@ -105,6 +105,16 @@ def status_rows(sweep: Path):
     return {int(c[0].split("seed=")[1].split(",")[0]): c[1:] for c in cells}, lines[-1]
 
 
+def test_a_pause_does_not_read_as_a_slow_job():
+    """A job paused for 10 minutes mid-window (SIGSTOP, a machine asleep) keeps its pace: 600
+    episodes a minute, not the 86 its window's first and last rows alone would give."""
+    from results.status import pace
+    rows = [{"episode": float(e), "wall_seconds": e / 10 + (600.0 if e > 500 else 0.0)} for e in range(1, 1001)]
+    assert pace(rows) == pytest.approx(600)
+    assert pace(rows[:50]) == pytest.approx(600)  # fewer rows than a stretch: all of them
+    assert pace(rows[:1]) is None and pace([]) is None
+
+
 def check_status(sweep: Path, killed: Path) -> None:
     """A finished, a killed (its checkpoint mid-job) and a not yet started job, as status sees them."""
     from curriculum.run_dir import claimed
