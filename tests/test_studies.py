@@ -390,7 +390,8 @@ def uncompared_studies():
     """Published studies that no committed table reads (tests/test_committed_tables.py compares those)."""
     read = " ".join(cmd for cmd, _ in COMPARISONS) + " "
     return sorted(p.name for p in (ROOT / "docs" / "results").iterdir()
-                  if p.is_dir() and not re.search(rf"docs/results/{p.name}[/\s]", read))
+                  if p.is_dir() and not p.name.startswith(".")  # .checkpoints: a store, no study
+                  and not re.search(rf"docs/results/{p.name}[/\s]", read))
 
 
 @pytest.mark.parametrize("study", uncompared_studies())
