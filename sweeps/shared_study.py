@@ -113,10 +113,10 @@ def adopt_orphans(storage: optuna.storages.BaseStorage, study_id: int) -> List[i
     session ended) become this sweeper's, to run again in their own run directories, where
     run.py resumes them from their last checkpoint; the trial ids. Call it under ask_lock, so
     two sweepers on this host never adopt one trial."""
-    host, mine = socket.gethostname(), []
+    host, this_boot, mine = socket.gethostname(), _boot(), []
     for t in storage.get_all_trials(study_id, deepcopy=False, states=(TrialState.RUNNING,)):
         name, pid, boot = (str(t.user_attrs.get(SWEEPER_ATTR, "")).split(":") + ["", ""])[:3]
-        gone = pid.isdigit() and (boot and boot != _boot() or not _alive(int(pid)))  # another boot: gone
+        gone = pid.isdigit() and (boot and boot != this_boot or not _alive(int(pid)))  # another boot: gone
         if name == host and gone:
             storage.set_trial_user_attr(t._trial_id, SWEEPER_ATTR, sweeper_id())
             storage.set_trial_user_attr(t._trial_id, "resumed", int(t.user_attrs.get("resumed", 0)) + 1)

@@ -154,7 +154,6 @@ def test_sigterm_or_ctrl_c_stops_a_run_with_a_checkpoint_at_its_last_row_and_res
         signame, status, agent, long_stage_run, tmp_path):
     import signal
     import time
-    ref = long_stage_run
     out = tmp_path / "stopped"
     # no scheduled mid-stage checkpoint (checkpoint_every=1000): resume finds the one the signal wrote
     proc = start([*TINY, *LONG_STAGE[agent], f"hydra.run.dir={out}"])
@@ -176,9 +175,9 @@ def test_sigterm_or_ctrl_c_stops_a_run_with_a_checkpoint_at_its_last_row_and_res
     assert "Traceback" not in stderr
     res = run([f"resume={out}"])
     assert res.returncode == 0, res.stderr[-2000:]
-    assert without_wall(rows(out / "metrics.csv")) == without_wall(rows(ref / "metrics.csv"))
-    assert rows(out / "updates.csv") == rows(ref / "updates.csv")
-    assert rows(out / "eval.csv") == rows(ref / "eval.csv")
+    assert without_wall(rows(out / "metrics.csv")) == without_wall(rows(long_stage_run / "metrics.csv"))
+    assert rows(out / "updates.csv") == rows(long_stage_run / "updates.csv")
+    assert rows(out / "eval.csv") == rows(long_stage_run / "eval.csv")
 
 
 def snapshot(d: Path):
