@@ -458,3 +458,35 @@ def test_a_stage_mixing_learned_and_scripted_defenders_rates_only_the_learned_an
     assert run([f"resume={out}"]).returncode == 0
     for name in ("metrics.csv", "eval.csv", "updates.csv", "away_updates.csv", "ratings.csv"):
         assert rows(out / name) == rows(ref / name), name
+
+
+def test_sigterm_during_self_play_waits_for_both_learners_rollouts_and_resume_matches(tmp_path):
+    """Both teams learn (simultaneous), the defenders in rollouts of 4 steps against the attackers' 6:
+    the stop waits for a step that ends both, so its checkpoint holds neither learner's partial rollout."""
+    import signal
+    import time
+
+    from curriculum.checkpoint import read as read_checkpoint
+    # long enough to be stopped mid-stage; no scheduled checkpoint, so resume finds the stop's
+    args = [*SELFPLAY, "curriculum.stages.train.episodes=120", "checkpoint_every=1000",
+            "+opponent.agent.rollout_steps=4", "eval.every=40"]
+    ref, out = tmp_path / "ref", tmp_path / "stopped"
+    res = run([*args, f"hydra.run.dir={ref}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    proc = start([*args, f"hydra.run.dir={out}"])
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None and not (
+            (out / "metrics.csv").exists() and len(rows(out / "metrics.csv")) >= 12):
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGTERM)
+    stderr = proc.communicate(timeout=60)[1]
+    assert proc.returncode == -15, stderr[-2000:]
+    ck = read_checkpoint(out / "checkpoints" / "last.pt", "test")
+    kept = len(rows(out / "metrics.csv"))
+    assert 12 <= kept < 120 and ck["mid_stage"] and ck["progress"]["episodes"] == kept
+    for side in (ck["agent"], ck["away"]["agent"]):
+        assert side["cursor"] == 0 and all(len(v) == 0 for v in side["buf"].values())
+    res = run([f"resume={out}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    for name in ("metrics.csv", "eval.csv", "updates.csv", "away_updates.csv", "ratings.csv"):
+        assert rows(out / name) == rows(ref / name), name
