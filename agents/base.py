@@ -121,8 +121,19 @@ class Agent(ABC):
     @abstractmethod
     def load_state_dict(self, state: dict) -> None: ...
 
+    def policy_state(self) -> dict:
+        """state_dict() without what only training goes on from (an unfinished rollout or episode,
+        the optimisers' moments), loadable as it is: a finished run's last checkpoint and a pool
+        snapshot play, never train, and travel (results.publish --resumable)."""
+        return self.state_dict()
+
     def finite(self) -> bool:
         return all(bool(np.isfinite(p.detach().float().numpy()).all()) for p in self.parameters())
+
+
+def without_moments(opt) -> dict:
+    """An optimiser's state_dict without its per-parameter state: it loads as a fresh optimiser."""
+    return {"state": {}, "param_groups": opt.state_dict()["param_groups"]}
 
 
 def updates_side_by_side(due: list) -> list:

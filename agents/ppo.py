@@ -24,7 +24,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from agents.base import OBS_NORMS, Agent, Transition, one_of, positive, register
+from agents.base import OBS_NORMS, Agent, Transition, one_of, positive, register, without_moments
 from agents.networks import ACTIVATIONS, ObsNorm, PerAttacker, RunningNorm, mlp, per_attacker
 from config_error import ConfigError
 
@@ -339,6 +339,9 @@ class PPO(Agent):
                 # the rollout's filled steps only: the rest is rewritten before it is used
                 "buf": None if self.buf is None else {k: v[:self.cursor].clone() for k, v in self.buf.items()},
                 "discounted": self.discounted.copy(), "num_envs": self.num_envs}
+
+    def policy_state(self) -> dict:
+        return {**self.state_dict(), "opt": without_moments(self.opt), "buf": None, "cursor": 0}
 
     def load_state_dict(self, s: dict) -> None:
         s = copy.deepcopy(s)  # nothing shared with the source (optimisers load by reference)

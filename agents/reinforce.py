@@ -17,7 +17,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from agents.base import OBS_NORMS, Agent, Transition, one_of, positive, register
+from agents.base import OBS_NORMS, Agent, Transition, one_of, positive, register, without_moments
 from agents.networks import ACTIVATIONS, ObsNorm, PerAttacker, mlp, per_attacker
 from config_error import ConfigError
 
@@ -237,6 +237,11 @@ class Reinforce(Agent):
                 "policy_opt": self.policy_opt.state_dict(), "value_opt": self.value_opt.state_dict(),
                 "rng": self.rng.bit_generator.state, "buf": self.buf, "cursor": self.cursor,
                 "max_steps": self.max_steps, "pending": self.pending}
+
+    def policy_state(self) -> dict:
+        return {**self.state_dict(), "policy_opt": without_moments(self.policy_opt),
+                "value_opt": without_moments(self.value_opt), "buf": None,
+                "cursor": np.zeros_like(self.cursor), "pending": []}
 
     def load_state_dict(self, state: dict) -> None:
         state = copy.deepcopy(state)  # nothing shared with the source (optimisers load by reference)

@@ -93,6 +93,7 @@ SCHEMA = {
     "sampler": ((dict,), False),
     "draw_rng": ((dict,), False),
     "scores": ((dict,), False),
+    "policy_only": ((bool,), False),  # a finished run's: its learners' policy_state(), to play
 }
 PROGRESS = {"stage": int, "episodes": int, "env_steps": int, "evals": int, "updates": int,
             "stage_log": list, "final_window": list}

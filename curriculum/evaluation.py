@@ -88,8 +88,8 @@ def _last_checkpoint(run_dir: Path, cfg, hint: str = "") -> dict:
     from curriculum.checkpoint import CHECKPOINT, layout_of, read as read_checkpoint
     from curriculum.run_dir import RunDirError
     if not (run_dir / CHECKPOINT).exists():
-        raise RunDirError(f"{run_dir}: no {CHECKPOINT} (results.publish drops finished runs' checkpoints; "
-                          f"use the study's own run directories{hint})")
+        raise RunDirError(f"{run_dir}: no {CHECKPOINT} (a published run has none: use the study's own run "
+                          f"directories, or results.restore a study published --resumable{hint})")
     return read_checkpoint(run_dir / CHECKPOINT, str(run_dir), layout_of(cfg.env.max_defenders, cfg.env.history_obs))
 
 

@@ -233,6 +233,8 @@ class Orchestrator:
             if reason:
                 summary["reason"] = reason
             write_json(self.run_dir / "summary.json", summary)
+            if status == "finished":
+                self._keep_policy()
             self.log.close(summary)
             if self.stop.signum:  # it came after the last step: the run is done, the signal still ends us
                 self.stop.deliver()
@@ -533,6 +535,17 @@ class Orchestrator:
             **({} if scores is None else {"scores": scores.state_dict()})})
         if self.away is not None:
             self.away.prune()
+
+    def _keep_policy(self) -> None:
+        """A finished run's last checkpoint (its last stage's end, which is where the learners are
+        now) keeps what plays and drops what only training goes on from: 1.24 MB -> 0.23 MB for PPO
+        on Env 3, so finished policies travel (results.publish --resumable) for cross-play,
+        anchors, probes and replays. A failed run keeps its last good checkpoint whole."""
+        ck = checkpoints.load(self.run_dir)
+        ck["policy_only"], ck["agent"] = True, self.agent.policy_state()
+        if self.away is not None:
+            ck["away"]["agent"] = self.away.agent.policy_state()
+        checkpoints.save(self.run_dir, ck)
 
     def _ratings(self) -> None:
         """ratings.csv: every rated player's Elo now."""

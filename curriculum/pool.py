@@ -96,7 +96,7 @@ class Pool:
         self.taken += 1
         k = self.taken
         state = {"format": checkpoints.FORMAT, "team": self.team, "id": k, "layout": layout,
-                 "agent": agent.state_dict()}
+                 "agent": agent.policy_state()}  # a snapshot plays, never trains
         buf = io.BytesIO()
         torch.save(checkpoints.encode(state), buf)
         write_atomic(self.path(k), buf.getvalue())

@@ -16,8 +16,8 @@ then the mean over the row's runs with a 95% bootstrap CI over them (seeds).
 
 Printed as Markdown; with --out DIR also crossplay.md, crossplay.csv (one row per cell),
 crossplay_pairs.csv (one row per attacker run and defender member) and crossplay.png (a heat map).
-Every run needs its checkpoints/last.pt (results.publish drops finished runs' checkpoints, so
-use the study's own run directories).
+Every run needs its checkpoints/last.pt (a published copy has none: use the study's own run
+directories, or restore a study published with --resumable, whose store keeps finished runs' policies).
 """
 from __future__ import annotations
 

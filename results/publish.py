@@ -10,8 +10,9 @@ Logs are left out. Runs without a
 summary.json (still running or killed) are copied too, so a table of a study in
 progress says which jobs are unfinished; run it again to refresh. Every file is
 written to a temporary file and renamed, so a publish killed midway leaves no half file.
-With --resumable, unfinished runs' checkpoints/last.pt (and a self-play run's pool/ snapshots)
-go to a checkpoint store (results/checkpoint_store.py: by default the git ref
+With --resumable, unfinished runs' checkpoints/last.pt (and a self-play run's pool/ snapshots),
+and finished runs' last checkpoints, which hold their policies only (what results.crossplay,
+results.probe, replay.py and opponent.anchors play), go to a checkpoint store (results/checkpoint_store.py: by default the git ref
 refs/stepwise/checkpoints, replaced at every publish, or --store DIR), never into DST: a running
 study published every 15 minutes adds its compact files to the history, not megabytes of
 checkpoints that the next publish replaces.
@@ -27,7 +28,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from curriculum.run_dir import CHECKPOINT, DONE, POOL, write_atomic
+from curriculum.run_dir import CHECKPOINT, DONE, POOL, RunDirError, write_atomic
 from results.checkpoint_store import REF, Store, StoreError
 from results.load import run_dirs
 
@@ -49,6 +50,16 @@ def finished(run: Path) -> bool:
     try:
         return json.loads((run / "summary.json").read_text()).get("status") in DONE
     except (OSError, json.JSONDecodeError):
+        return False
+
+
+def policies_only(checkpoint: Path) -> bool:
+    """Is this a finished run's checkpoint trimmed to its policies (small, 0.2-0.3 MB)? One a
+    version from before the trim left whole (1-5 MB) stays out of the store."""
+    from curriculum.checkpoint import read
+    try:
+        return bool(read(checkpoint, str(checkpoint)).get("policy_only"))
+    except RunDirError:
         return False
 
 
@@ -91,8 +102,12 @@ def publish(src: Path, dst: Path, resumable: bool = False, store: Path = None) -
         with tempfile.TemporaryDirectory() as tmp:
             kept = {}
             for i, run in enumerate(runs):
-                if not finished(run) and (run / CHECKPOINT).exists():
+                if not (run / CHECKPOINT).exists():
+                    continue
+                if not finished(run):
                     kept.update(resume_files(run, dst / run.relative_to(src), Path(tmp) / str(i)))
+                elif policies_only(run / CHECKPOINT):  # a finished run's policies, for cross-play and probes
+                    kept[dst / run.relative_to(src) / CHECKPOINT] = run / CHECKPOINT
             Store(dst, store).replace(dst, kept)
     for run in runs:
         out = dst / run.relative_to(src)
@@ -122,7 +137,8 @@ def main(argv=None) -> int:
     p.add_argument("src", type=Path)
     p.add_argument("dst", type=Path)
     p.add_argument("--resumable", action="store_true",
-                   help="also store unfinished runs' last checkpoints (not in DST), for python -m results.restore")
+                   help="also store unfinished runs' last checkpoints and finished runs' policies (not in DST), "
+                   "for python -m results.restore")
     p.add_argument("--store", type=Path, help=f"with --resumable: a directory to store them in (default: the git "
                    f"ref {REF} of the repository holding DST)")
     args = p.parse_args(argv)

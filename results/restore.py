@@ -2,8 +2,8 @@
 
 The inverse of `python -m results.publish --resumable`: every run below PUBLISHED gets
 RUNS/<its path below PUBLISHED>/ with its config, summary, stages and eval files, its
-.csv.gz files unpacked, and (for an unfinished run) its last checkpoint (and a self-play run's
-pool/) from the checkpoint store the publish used (results/checkpoint_store.py: the git ref by
+.csv.gz files unpacked, and its last checkpoint (an unfinished run's, with a self-play run's
+pool/; a finished run's policies) from the checkpoint store the publish used (results/checkpoint_store.py: the git ref by
 default, or --store DIR). Running the
 study's command with hydra.sweep.dir=RUNS then skips the finished runs and resumes the
 others from their checkpoints, row for row as if they had never stopped. A published Optuna
@@ -45,15 +45,16 @@ def restore(published: Path, runs: Path, store: Path = None) -> tuple:
             if (run / name).exists():
                 (tmp / name).parent.mkdir(parents=True, exist_ok=True)
                 shutil.copyfile(run / name, tmp / name)
-        if not (run / "summary.json").exists():  # unfinished: its checkpoint and (self-play) pool
-            for path in (run / CHECKPOINT, *stored.below(run / POOL)):
-                data = stored.fetch(path)
-                if data is not None:
-                    out_file = tmp / Path(path).resolve().relative_to(run.resolve())
-                    out_file.parent.mkdir(parents=True, exist_ok=True)
-                    out_file.write_bytes(data)
-            if not (tmp / CHECKPOINT).exists():
-                lacking.append(out)
+        unfinished = not (run / "summary.json").exists()
+        # its checkpoint (a finished run's: its policies) and, unfinished, its (self-play) pool
+        for path in (run / CHECKPOINT, *(stored.below(run / POOL) if unfinished else [])):
+            data = stored.fetch(path)
+            if data is not None:
+                out_file = tmp / Path(path).resolve().relative_to(run.resolve())
+                out_file.parent.mkdir(parents=True, exist_ok=True)
+                out_file.write_bytes(data)
+        if unfinished and not (tmp / CHECKPOINT).exists():
+            lacking.append(out)
         for name in COMPRESS:
             if (run / f"{name}.gz").exists():
                 with gzip.open(run / f"{name}.gz", "rb") as f, open(tmp / name, "wb") as g:
@@ -88,8 +89,10 @@ def main(argv=None) -> int:
         print(f"restore: error: {args.published}: no such directory", file=sys.stderr)
         return 2
     restored, kept, lacking = restore(args.published, args.runs, args.store)
-    unfinished = sum((r / CHECKPOINT).exists() for r in restored)
-    print(f"restored {len(restored)} runs to {args.runs} ({unfinished} to resume from a checkpoint)"
+    unfinished = sum((r / CHECKPOINT).exists() and not (r / "summary.json").exists() for r in restored)
+    policies = sum((r / CHECKPOINT).exists() and (r / "summary.json").exists() for r in restored)
+    print(f"restored {len(restored)} runs to {args.runs} ({unfinished} to resume from a checkpoint"
+          + (f", {policies} finished with their policies" if policies else "") + ")"
           + (f"; {len(kept)} already there, left as they are" if kept else ""))
     if lacking:  # published --resumable elsewhere, or with --store DIR that was not given here
         where = args.store or "the git ref " + REF

@@ -117,6 +117,25 @@ def test_a_saved_agent_continues_exactly_like_the_original(name):
     np.testing.assert_array_equal(drive(a, 30, np.random.default_rng(2)), drive(b, 30, np.random.default_rng(2)))
 
 
+@pytest.mark.parametrize("name,opts", [("reinforce", ("policy_opt", "value_opt")), ("ppo", ("opt",))])
+def test_a_policy_state_has_no_rollout_or_moments_and_plays_as_the_original(name, opts):
+    """What a finished run's checkpoint and a pool snapshot keep (curriculum/orchestrator.py _keep_policy)."""
+    rng = np.random.default_rng(1)
+    kw = dict(obs_dim=3, num_envs=4, seed=5)
+    a, b = make_agent(SMALL[name], **kw), make_agent(SMALL[name], **kw)
+    for t in range(21):  # past an update (moments) and mid-rollout or mid-episode (buffered steps)
+        obs = rng.normal(size=(4, 2, 3))
+        step(a, obs, a.act(obs), rng.normal(size=4), rng.random(4) < 0.2)
+    full, kept = a.state_dict(), a.policy_state()
+    assert all(full[o]["state"] for o in opts) and full["buf"] is not None  # what there was to drop
+    assert all(kept[o]["state"] == {} for o in opts) and kept["buf"] is None and not np.any(kept["cursor"])
+    b.load_state_dict(kept)
+    obs = rng.normal(size=(16, 2, 3))
+    for greedy in (True, False):
+        np.testing.assert_array_equal(a.policy(obs, greedy=greedy, rng=np.random.default_rng(3)),
+                                      b.policy(obs, greedy=greedy, rng=np.random.default_rng(3)))
+
+
 @pytest.mark.parametrize("name,opt", [("reinforce", "policy_opt"), ("ppo", "opt")])
 def test_reset_optimizer_starts_the_stage_with_fresh_optimizer_state(name, opt):
     agent = make_agent(SMALL[name], obs_dim=1, num_envs=16)

@@ -197,12 +197,15 @@ def test_a_study_published_resumable_mid_job_restores_elsewhere_and_continues_ro
     res = forkserver.run(["-m", "results.publish", str(sweep), str(pub), "--resumable"], cwd=ROOT,
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr[-2000:]
-    assert not list(pub.rglob("*.pt"))  # nothing for main's history: the checkpoint is in the store's ref
-    assert stored(tmp_path) == [f"published/{killed.name}/checkpoints/last.pt"]  # only the unfinished one
+    assert not list(pub.rglob("*.pt"))  # nothing for main's history: the checkpoints are in the store's ref
+    # the unfinished job's whole checkpoint, and the finished one's policies
+    both = sorted(f"published/{d.name}/checkpoints/last.pt" for d in (done, killed))
+    assert stored(tmp_path) == both
     res = forkserver.run(["-m", "results.restore", str(pub), str(again)], cwd=ROOT,
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr[-2000:]
-    assert "restored 2 runs" in res.stdout and "1 to resume" in res.stdout and "warning" not in res.stderr
+    assert "restored 2 runs" in res.stdout and "(1 to resume from a checkpoint, 1 finished with their policies)" \
+        in res.stdout and "warning" not in res.stderr
     # a fresh clone that has only main: the ref is not there; the restore says which job starts over
     res = forkserver.run(["-m", "results.restore", str(pub), str(tmp_path / "clone"), "--store", str(tmp_path / "none")],
                          cwd=ROOT, capture_output=True, text=True)
@@ -225,11 +228,29 @@ def test_a_study_published_resumable_mid_job_restores_elsewhere_and_continues_ro
                          capture_output=True, text=True)
     assert res.returncode == 0 and "restored 0 runs" in res.stdout and "2 already there" in res.stdout
     assert len(rows(again / killed.name / "metrics.csv")) == 12
-    # and publishing the finished study drops the checkpoint it no longer needs
+    # publishing the finished study keeps only the policies of its runs: probes play them elsewhere
     res = forkserver.run(["-m", "results.publish", str(again), str(pub), "--resumable"], cwd=ROOT,
                          capture_output=True, text=True)
     assert res.returncode == 0 and not list(pub.rglob("*.pt")) and not list(pub.rglob("checkpoints"))
-    assert stored(tmp_path) == []
+    assert stored(tmp_path) == both
+    from curriculum.checkpoint import read as read_checkpoint
+    for d in (done, again / killed.name):
+        ck = read_checkpoint(d / "checkpoints" / "last.pt", "test")
+        assert ck["policy_only"] and ck["agent"]["buf"] is None and ck["agent"]["policy_opt"]["state"] == {}
+    elsewhere = tmp_path / "elsewhere"
+    res = forkserver.run(["-m", "results.restore", str(pub), str(elsewhere)], cwd=ROOT, capture_output=True, text=True)
+    assert res.returncode == 0 and "(0 to resume from a checkpoint, 2 finished with their policies)" in res.stdout
+    probes = [run(["results.probe", str(d), "--episodes", "4"], script="-m") for d in (again, elsewhere)]
+    assert probes[0].returncode == 0 and "| all runs | 2 |" in probes[0].stdout, probes[0].stderr[-2000:]
+    assert probes[1].returncode == 0 and probes[1].stdout == probes[0].stdout, probes[1].stderr[-2000:]
+    # a finished run's whole checkpoint (written before the trim) is not stored: megabytes for nothing
+    ck = read_checkpoint(again / done.name / "checkpoints" / "last.pt", "test")
+    ck.pop("policy_only")
+    from curriculum.checkpoint import save as save_checkpoint
+    save_checkpoint(again / done.name, ck)
+    res = forkserver.run(["-m", "results.publish", str(again), str(pub), "--resumable"], cwd=ROOT,
+                         capture_output=True, text=True)
+    assert res.returncode == 0 and stored(tmp_path) == [f"published/{killed.name}/checkpoints/last.pt"]
 
 
 def stored(repo: Path) -> list:
