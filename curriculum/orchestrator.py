@@ -541,6 +541,8 @@ class Orchestrator:
         now) keeps what plays and drops what only training goes on from: 1.24 MB -> 0.23 MB for PPO
         on Env 3, so finished policies travel (results.publish --resumable) for cross-play,
         anchors, probes and replays. A failed run keeps its last good checkpoint whole."""
+        if not (self.run_dir / checkpoints.CHECKPOINT).exists():
+            return
         ck = checkpoints.load(self.run_dir)
         ck["policy_only"], ck["agent"] = True, self.agent.policy_state()
         if self.away is not None:
