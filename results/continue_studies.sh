@@ -14,6 +14,10 @@
 # live, RUNS (default runs/studies) where their run directories go, STORE (default: the git ref)
 # where unfinished jobs' checkpoints are kept: a directory to commit beside RESULTS where a new
 # sitting gets a fresh clone of main and nothing else (launcher.md, "When only main travels").
+# An Optuna search is an argument too, <published>:search=<preset>[:<override> ...] (for example
+# search_ppo_env3:search=ppo): its trials and storage go to $RUNS/<published>, and the lanes are
+# sweepers of one study, a trial each at a time (steady state) until its n_trials are done;
+# its trials left running resume from their checkpoints, and the lanes go on to the next argument.
 set -u
 RESULTS=${RESULTS:-docs/results}
 RUNS=${RUNS:-runs/studies}
@@ -24,30 +28,36 @@ STORE_ARGS=(${STORE:+--store "$STORE"})
 RUN_PY=$(dirname "$0")/../run.py
 export MUJOCO_GL=${MUJOCO_GL:-disable}
 
-studies() {  # "<published> <experiment>", once per study though several arguments run parts of one
+runs_dir() {  # <published> <experiment or search=preset>: where its run directories go
+    case "$2" in *=*) echo "$RUNS/$1" ;; *) echo "$RUNS/$2" ;; esac
+}
+
+studies() {  # "<published> <runs dir>", once per study though several arguments run parts of one
     local -A seen=()
     for spec in "$@"; do
         IFS=: read -r name study _ <<< "$spec"
-        [ -n "${seen[$study]:-}" ] || { seen[$study]=1; echo "$name $study"; }
+        local dir=$(runs_dir "$name" "$study")
+        [ -n "${seen[$dir]:-}" ] || { seen[$dir]=1; echo "$name $dir"; }
     done
 }
 
 publish_all() {
-    studies "$@" | while read -r name study; do
-        [ ! -d "$RUNS/$study" ] || $PY -m results.publish "$RUNS/$study" "$RESULTS/$name" --resumable "${STORE_ARGS[@]}" < /dev/null
+    studies "$@" | while read -r name dir; do
+        [ ! -d "$dir" ] || $PY -m results.publish "$dir" "$RESULTS/$name" --resumable "${STORE_ARGS[@]}" < /dev/null
     done
 }
 
 lane() {
     for spec in "$@"; do
-        IFS=: read -r _ study overrides <<< "$spec"
-        $PY "$RUN_PY" -m +experiment="$study" ${overrides//:/ } hydra.sweep.dir="$RUNS/$study" \
+        IFS=: read -r name study overrides <<< "$spec"
+        case "$study" in *=*) pick=$study ;; *) pick=+experiment=$study ;; esac
+        $PY "$RUN_PY" -m "$pick" ${overrides//:/ } hydra.sweep.dir="$(runs_dir "$name" "$study")" \
             sim.nthread=1 progress=false || return
     done
 }
 
-studies "$@" | while read -r name study; do
-    [ ! -d "$RESULTS/$name" ] || $PY -m results.restore "$RESULTS/$name" "$RUNS/$study" "${STORE_ARGS[@]}" < /dev/null
+studies "$@" | while read -r name dir; do
+    [ ! -d "$RESULTS/$name" ] || $PY -m results.restore "$RESULTS/$name" "$dir" "${STORE_ARGS[@]}" < /dev/null
 done
 stop_publisher() {
     kill -STOP $publisher 2> /dev/null; pkill -P $publisher; kill -KILL $publisher 2> /dev/null  # and its sleep, which holds stdout
@@ -85,8 +95,18 @@ for pid in "${lanes[@]}"; do
 done
 stop_publisher
 publish_all "$@"
-for spec in "$@"; do  # where every study stands now (python -m results.status)
-    IFS=: read -r _ study overrides <<< "$spec"
-    $PY -m results.status +experiment="$study" ${overrides//:/ } hydra.sweep.dir="$RUNS/$study" < /dev/null
+for spec in "$@"; do  # where every study stands now (python -m results.status; a search: its trials)
+    IFS=: read -r name study overrides <<< "$spec"
+    case "$study" in
+        *=*) $PY -c 'import collections, sys, optuna
+optuna.logging.set_verbosity(optuna.logging.WARNING)
+from optuna.storages import JournalStorage
+from optuna.storages.journal import JournalFileBackend
+study = optuna.load_study(study_name=None, storage=JournalStorage(JournalFileBackend(sys.argv[2])))
+states = collections.Counter(t.state.name.lower() for t in study.trials)
+print(f"search {sys.argv[1]}: {len(study.trials)} trials:", ", ".join(f"{n} {s}" for s, n in sorted(states.items())))' \
+                "$name" "$(runs_dir "$name" "$study")/optuna.journal" < /dev/null ;;
+        *) $PY -m results.status +experiment="$study" ${overrides//:/ } hydra.sweep.dir="$(runs_dir "$name" "$study")" < /dev/null ;;
+    esac
 done
 exit $status

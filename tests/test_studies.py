@@ -326,6 +326,27 @@ def test_continue_studies_runs_publishes_and_on_a_new_machine_skips_what_is_done
         assert digests(tmp_path / "second" / "paper_env2" / job.name) == digests(job)  # restored, then skipped
 
 
+def test_continue_studies_runs_a_search_as_two_sweepers_of_one_study_and_continues_it_elsewhere(tmp_path):
+    script = ROOT / "results" / "continue_studies.sh"
+    tiny = ["hydra.sweeper.n_trials=3", "curriculum.stages.train.episodes=8", "env.time_limit=1.0", "sim.num_envs=4",
+            "eval.every=4", "eval.episodes=2", "agent.epochs=2", "agent.minibatches=2"]
+    spec = ":".join(["tiny_search", "search=ppo", *tiny])
+    env = {**os.environ, "RESULTS": str(tmp_path / "published"), "RUNS": str(tmp_path / "first"),
+           "PY": sys.executable, "MUJOCO_GL": "disable"}
+    res = subprocess.run([str(script), spec], cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "search tiny_search: 3 trials: 3 complete" in res.stdout  # two lanes, n_trials in all
+    pub = tmp_path / "published" / "tiny_search"
+    assert (pub / "optuna.journal.gz").exists() and len(list(pub.glob("trial_*/summary.json"))) == 3
+    # a new machine: the search restored with its storage, nothing more asked
+    res = subprocess.run([str(script), spec], cwd=ROOT, env={**env, "RUNS": str(tmp_path / "second")},
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "restored 3 runs" in res.stdout and "search tiny_search: 3 trials: 3 complete" in res.stdout
+    assert sorted(p.name for p in (tmp_path / "second" / "tiny_search").glob("trial_*")) == \
+        ["trial_0", "trial_1", "trial_2"]
+
+
 def test_sigterm_to_continue_studies_checkpoints_each_running_job_at_its_last_row_and_publishes_it(tmp_path):
     import signal
     import time
