@@ -108,13 +108,17 @@ def fail_stale_trials(storage: optuna.storages.BaseStorage, study_id: int) -> Li
             if _fail(storage, trial_id, reason)]
 
 
-def adopt_orphans(storage: optuna.storages.BaseStorage, study_id: int) -> List[int]:
+def adopt_orphans(storage: optuna.storages.BaseStorage, study_id: int, limit: Optional[int] = None) -> List[int]:
     """RUNNING trials whose sweeper process on this host no longer exists (killed, or its
     session ended) become this sweeper's, to run again in their own run directories, where
-    run.py resumes them from their last checkpoint; the trial ids. Call it under ask_lock, so
-    two sweepers on this host never adopt one trial."""
+    run.py resumes them from their last checkpoint; the trial ids, at most `limit` of them (what
+    the sweeper runs next: the rest wait for the next sweeper that asks, so two sweepers started
+    together share them rather than one queueing them all). Call it under ask_lock, so two
+    sweepers on this host never adopt one trial."""
     host, this_boot, mine = socket.gethostname(), _boot(), []
     for t in storage.get_all_trials(study_id, deepcopy=False, states=(TrialState.RUNNING,)):
+        if limit is not None and len(mine) >= limit:
+            break
         name, pid, boot = (str(t.user_attrs.get(SWEEPER_ATTR, "")).split(":") + ["", ""])[:3]
         gone = pid.isdigit() and (boot and boot != this_boot or not _alive(int(pid)))  # another boot: gone
         if name == host and gone:

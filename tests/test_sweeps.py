@@ -284,6 +284,26 @@ def test_a_trial_run_again_after_its_run_ended_unreported_is_told_the_end_its_ru
     assert told.state == TrialState.PRUNED and told.params == done.params and told.user_attrs["resumed"] == 1
 
 
+def test_orphans_go_one_per_asking_sweeper_so_two_sweepers_started_together_share_them(tmp_path):
+    """Three trials a dead sweeper on this host left RUNNING: a sweeper about to run one trial
+    adopts one, and the next sweeper to ask gets the next (not all to the first, idling the second)."""
+    import socket
+    import subprocess
+    from sweeps.shared_study import _boot, adopt_orphans
+    storage = open_storage(str(tmp_path / "optuna.journal"))
+    study = optuna.create_study(study_name="stepwise", storage=storage, direction="maximize")
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    for _ in range(3):
+        study.ask({"x": FloatDistribution(0.0, 1.0)}).set_user_attr("sweeper", f"{socket.gethostname()}:{dead.pid}:{_boot()}")
+    first = adopt_orphans(storage, study._study_id, 1)
+    second = adopt_orphans(storage, study._study_id, 1)
+    assert len(first) == len(second) == 1 and first != second
+    assert adopt_orphans(storage, study._study_id, 0) == []
+    assert len(adopt_orphans(storage, study._study_id)) == 1  # no limit: every orphan left
+    assert adopt_orphans(storage, study._study_id) == []  # adopted ones are their new sweeper's (alive)
+
+
 def test_every_sampler_and_pruner_named_in_the_config_builds_and_runs():
     from sweeps.study import PRUNERS, SAMPLERS, make_pruner, make_sampler
     grid = {"x": [0, 1, 2, 3]}

@@ -144,7 +144,7 @@ class OptunaSweeper(Sweeper):
                 log.info(f"trial {n}: no heartbeat, its sweeper stopped; marked failed")
             with ask_lock(storage_spec):  # count and ask as one step among this machine's sweepers
                 # trials a dead sweeper on this host left running go first: they resume where they stopped
-                self.adopted += adopt_orphans(storage, study._study_id)
+                self.adopted += adopt_orphans(storage, study._study_id, max(self.n_jobs - len(self.adopted), 0))
                 trials = [optuna.trial.Trial(study, i) for i in self.adopted[:self.n_jobs]]
                 self.adopted = self.adopted[self.n_jobs:]
                 for t in trials:
