@@ -98,7 +98,7 @@ publish_all "$@"
 for spec in "$@"; do  # where every study stands now (python -m results.status; a search: its trials)
     IFS=: read -r name study overrides <<< "$spec"
     case "$study" in
-        *=*) $PY -c 'import collections, sys, optuna
+        *=*) [ -f "$(runs_dir "$name" "$study")/optuna.journal" ] && $PY -c 'import collections, sys, optuna
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 from optuna.storages import JournalStorage
 from optuna.storages.journal import JournalFileBackend
