@@ -169,3 +169,36 @@ def test_a_run_file_that_points_outside_its_directory_is_not_read(study, tmp_pat
                          ([str(job), "--episodes", "1", "--no-video"], "replay.py")):
         res = run(args[1:] if script == "compare.py" else args, script=script)
         assert_refused(res, "points outside its run directory")
+
+
+def test_a_finished_runs_whole_checkpoint_trims_to_its_policies_which_play_the_same_episodes(study, tmp_path):
+    """A run finished before the trim (its checkpoint whole: moments, a partial rollout):
+    results.trim_checkpoints rewrites it as a run finished now would have, playing as before."""
+    from curriculum.evaluation import play_episodes, saved_policy
+    from tests.test_agents import step
+    job = copy_run(study, tmp_path)
+    path = job / checkpoints.CHECKPOINT
+    ck = checkpoints.read(path, "test")
+    assert ck["policy_only"] and ck["agent"]["buf"] is None  # this version trims at the end itself
+    cfg, env, agent = saved_policy(job)
+    rng = np.random.default_rng(0)
+    obs = rng.normal(size=(agent.num_envs, 2, ck["layout"]["dim"])).astype(np.float32)
+    for _ in range(agent.cfg.rollout_steps + 3):  # an update (moments), then a partial rollout
+        step(agent, obs, agent.act(obs), rng.normal(size=agent.num_envs), np.zeros(agent.num_envs, bool))
+    whole = {k: v for k, v in ck.items() if k not in ("format", "policy_only")} | {"agent": agent.state_dict()}
+    assert whole["agent"]["opt"]["state"] and whole["agent"]["cursor"] == 3
+    checkpoints.save(job, whole)
+    size = path.stat().st_size
+    res = run(["results.trim_checkpoints", str(tmp_path / "study")], script="-m")
+    assert res.returncode == 0 and "1 trimmed, 0 left" in res.stdout, res.stderr[-2000:]
+    kept = checkpoints.read(path, "test")
+    assert kept["policy_only"] and kept["agent"]["buf"] is None and kept["agent"]["opt"]["state"] == {}
+    assert path.stat().st_size < size and same(kept["agent"]["actor"], whole["agent"]["actor"])
+    cfg1, env1, trimmed = saved_policy(job)
+    played = [play_episodes(a, env, cfg.sim, 3, 123, False, np.random.default_rng(5)) for a in (agent, trimmed)]
+    for a, b in zip(*played):
+        assert np.array_equal(a, b)
+    again = run(["results.trim_checkpoints", str(tmp_path / "study")], script="-m")
+    assert again.returncode == 0 and "0 trimmed, 1 left as they were" in again.stdout
+    missing = run(["results.trim_checkpoints", str(tmp_path / "nowhere")], script="-m")
+    assert missing.returncode == 2 and "nowhere: no such directory" in missing.stderr
