@@ -118,6 +118,17 @@ def from_bytes(data: bytes, path: Path) -> dict:
     return check(decode(torch.load(io.BytesIO(data), weights_only=True, map_location="cpu")), path)
 
 
+def policies(state: dict, agent, away_agent=None) -> dict:
+    """A finished run's last checkpoint `state` with its learners' policy_state() in place of their
+    whole state, marked policy_only: what a finished run keeps (the orchestrator at a run's end,
+    results.trim_checkpoints for runs finished before)."""
+    out = {k: v for k, v in state.items() if k != "format"}
+    out["policy_only"], out["agent"] = True, agent.policy_state()
+    if away_agent is not None:
+        out["away"] = {**state["away"], "agent": away_agent.policy_state()}
+    return out
+
+
 def save(run_dir: Path, state: dict) -> None:
     write_atomic(Path(run_dir) / CHECKPOINT, to_bytes(state))
 

@@ -543,11 +543,8 @@ class Orchestrator:
         anchors, probes and replays. A failed run keeps its last good checkpoint whole."""
         if not (self.run_dir / checkpoints.CHECKPOINT).exists():
             return
-        ck = checkpoints.load(self.run_dir)
-        ck["policy_only"], ck["agent"] = True, self.agent.policy_state()
-        if self.away is not None:
-            ck["away"]["agent"] = self.away.agent.policy_state()
-        checkpoints.save(self.run_dir, ck)
+        checkpoints.save(self.run_dir, checkpoints.policies(checkpoints.load(self.run_dir), self.agent,
+                                                            None if self.away is None else self.away.agent))
 
     def _ratings(self) -> None:
         """ratings.csv: every rated player's Elo now."""

@@ -60,27 +60,42 @@ def convert(path: Path) -> bool:
     return True
 
 
+def each_checkpoint(dirs, prog: str, act, errors=(RunDirError,)):
+    """act(path) -> bool (done or left) for every checkpoints/last.pt below each of dirs, in
+    order; the (done, left) counts, or None once `prog: error: ...` is printed for a missing
+    directory or an error of act's (the files before it are done, the rest untouched)."""
+    done = left = 0
+    for d in dirs:
+        if not d.is_dir():
+            print(f"{prog}: error: {d}: no such directory", file=sys.stderr)
+            return None
+        for path in sorted(d.rglob(checkpoints.CHECKPOINT)):
+            try:
+                changed = act(path)
+            except errors as e:
+                print(f"{prog}: error: {e}", file=sys.stderr)
+                return None
+            done += changed
+            left += not changed
+    return done, left
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m results.convert_checkpoints",
                                 description=__doc__.splitlines()[0], epilog="Run it on trusted files only: "
                                 "converting unpickles the old file, which can run code from its author.")
     p.add_argument("dirs", type=Path, nargs="+", help="run, study or published directories")
     args = p.parse_args(argv)
-    converted = kept = 0
-    for d in args.dirs:
-        if not d.is_dir():
-            print(f"convert_checkpoints: error: {d}: no such directory", file=sys.stderr)
-            return 2
-        for path in sorted(d.rglob(checkpoints.CHECKPOINT)):
-            try:
-                done = convert(path)
-            except RunDirError as e:
-                print(f"convert_checkpoints: error: {e}", file=sys.stderr)
-                return 2
-            converted += done
-            kept += not done
-            print(f"{'converted' if done else 'already safe'}: {path}")
-    print(f"{converted} converted, {kept} already in format {checkpoints.FORMAT}")
+
+    def act(path: Path) -> bool:
+        done = convert(path)
+        print(f"{'converted' if done else 'already safe'}: {path}")
+        return done
+
+    counts = each_checkpoint(args.dirs, "convert_checkpoints", act)
+    if counts is None:
+        return 2
+    print(f"{counts[0]} converted, {counts[1]} already in format {checkpoints.FORMAT}")
     return 0
 
 

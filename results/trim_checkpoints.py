@@ -19,7 +19,7 @@ from pathlib import Path
 from config_error import ConfigError
 from curriculum import checkpoint as checkpoints
 from curriculum.run_dir import RunDirError, write_atomic
-from results.convert_checkpoints import same
+from results.convert_checkpoints import each_checkpoint, same
 
 
 def trim(run_dir: Path) -> bool:
@@ -33,10 +33,8 @@ def trim(run_dir: Path) -> bool:
     if status != "finished" or ck.get("policy_only"):
         return False
     # attackers against still defenders: a self-play run's final task has learned ones
-    new = {k: v for k, v in ck.items() if k != "format"}
-    new["policy_only"], new["agent"] = True, saved_policy(run_dir, opponents="still")[2].policy_state()
-    if "away" in ck:
-        new["away"] = {**ck["away"], "agent": saved_defenders(run_dir)[2].policy_state()}
+    new = checkpoints.policies(ck, saved_policy(run_dir, opponents="still")[2],
+                               saved_defenders(run_dir)[2] if "away" in ck else None)
     data = checkpoints.to_bytes(new)
     back = checkpoints.from_bytes(data, run_dir / checkpoints.CHECKPOINT)
     parts = [("agent", back["agent"], ck["agent"])] + ([("away", back["away"]["agent"], ck["away"]["agent"])]
@@ -53,24 +51,18 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m results.trim_checkpoints", description=__doc__.splitlines()[0])
     p.add_argument("dirs", type=Path, nargs="+", help="run or study directories")
     args = p.parse_args(argv)
-    trimmed = kept = 0
-    for d in args.dirs:
-        if not d.is_dir():
-            print(f"trim_checkpoints: error: {d}: no such directory", file=sys.stderr)
-            return 2
-        for path in sorted(d.rglob(checkpoints.CHECKPOINT)):
-            run_dir = path.parents[1]
-            before = path.stat().st_size
-            try:
-                done = trim(run_dir)
-            except (RunDirError, ConfigError) as e:
-                print(f"trim_checkpoints: error: {e}", file=sys.stderr)
-                return 2
-            trimmed += done
-            kept += not done
-            if done:
-                print(f"trimmed: {path} ({before / 1e6:.2f} MB -> {path.stat().st_size / 1e6:.2f} MB)")
-    print(f"{trimmed} trimmed, {kept} left as they were")
+
+    def act(path: Path) -> bool:
+        before = path.stat().st_size
+        done = trim(path.parents[1])
+        if done:
+            print(f"trimmed: {path} ({before / 1e6:.2f} MB -> {path.stat().st_size / 1e6:.2f} MB)")
+        return done
+
+    counts = each_checkpoint(args.dirs, "trim_checkpoints", act, (RunDirError, ConfigError))
+    if counts is None:
+        return 2
+    print(f"{counts[0]} trimmed, {counts[1]} left as they were")
     return 0
 
 
