@@ -74,13 +74,14 @@ def packages() -> dict:
     return out
 
 
-def machine_fingerprint(fields: dict, mujoco_threads: int, torch_threads: int) -> dict:
+def machine_fingerprint(fields: dict, mujoco_threads: int, torch_threads: int, cached: bool = True) -> dict:
     """fingerprint.fingerprint() with the run's thread counts (torch's results depend on its
-    thread count), from the cache when the same fields computed it before."""
+    thread count), from the cache when the same fields computed it before (and `cached`)."""
     key = hashlib.sha256(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:24]
     cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "stepwise" / f"fingerprint-{key}.json"
     try:
-        return json.loads(cache.read_text())
+        if cached:
+            return json.loads(cache.read_text())
     except (OSError, ValueError):
         pass
     import torch
@@ -99,7 +100,7 @@ def machine_fingerprint(fields: dict, mujoco_threads: int, torch_threads: int) -
     return found
 
 
-def collect(mujoco_threads: int, torch_threads: int) -> dict:
+def collect(mujoco_threads: int, torch_threads: int, cached: bool = True) -> dict:
     import torch
     entry = {"time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "host": socket.gethostname(),
              "python": platform.python_version(), "packages": packages(), "code": code(), "cpu": cpu(),
@@ -108,7 +109,7 @@ def collect(mujoco_threads: int, torch_threads: int) -> dict:
              "environment": {k: os.environ[k] for k in KERNEL_ENV if k in os.environ}}
     same = {k: entry[k] for k in ("python", "packages", "cpu", "environment", "threads")} | {
         "code": {k: entry["code"][k] for k in ("commit", "diff")}}
-    entry["fingerprint"] = machine_fingerprint(same, mujoco_threads, torch_threads)
+    entry["fingerprint"] = machine_fingerprint(same, mujoco_threads, torch_threads, cached)
     return entry
 
 

@@ -56,18 +56,38 @@ def test_the_dirty_flag_and_diff_follow_a_change_to_a_tracked_file(tmp_path):
     assert provenance.code(tmp_path / "untracked.py")["commit"] is None  # not a checkout: said so
 
 
-FINGERPRINT = ("import json, sys, torch; torch.set_num_threads(1); from curriculum.fingerprint import fingerprint; "
-               "print(json.dumps(fingerprint(int(sys.argv[1]))))")
+def fingerprint_cli(*args):
+    return subprocess.run([sys.executable, "-m", "results.fingerprint", *args], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
 
 
-def test_the_fingerprint_is_equal_in_two_processes_and_across_mujoco_threads():
-    prints = []
-    for nthread in (1, 2):
-        res = subprocess.run([sys.executable, "-c", FINGERPRINT, str(nthread)], cwd=ROOT, capture_output=True,
-                             text=True, timeout=300)
-        assert res.returncode == 0, res.stderr[-2000:]
-        prints.append(json.loads(res.stdout.strip().splitlines()[-1]))
-    assert prints[0] == prints[1]
+def test_the_fingerprint_is_equal_in_two_processes_and_across_mujoco_threads_and_names_what_differs(tiny, tmp_path):
+    first = fingerprint_cli("--json", "--threads", "1")
+    assert first.returncode == 0, first.stderr[-2000:]
+    printed = json.loads(first.stdout)
+    # a source whose last sitting computed the same but for torch/ppo: the second process, at
+    # two MuJoCo threads, must print the same fingerprint and name that entry alone
+    src = tmp_path / "source"
+    shutil.copytree(tiny, src)
+    record = json.loads((src / "provenance.json").read_text())
+    record["sittings"][-1]["fingerprint"] = {**printed, "torch/ppo": "0" * 16}
+    (src / "provenance.json").write_text(json.dumps(record))
+    second = fingerprint_cli(str(src), "--json", "--threads", "2", "--torch-threads", "1")
+    assert second.returncode == 1, second.stderr[-2000:]
+    lines = second.stdout.splitlines()
+    assert json.loads(lines[0]) == printed
+    assert lines[-1] == "fingerprint: differs in torch/ppo: torch computes differently here"
+    assert lines[1].startswith(f"against {src}'s last sitting (")
+
+
+def test_the_fingerprint_of_a_run_made_here_is_all_equal_and_bad_input_is_one_line(tiny, capsys):
+    from results.fingerprint import main
+    assert main([str(tiny)]) == 0
+    assert capsys.readouterr().out.splitlines()[-1].startswith("fingerprint: all 6 entries equal")
+    assert main([str(tiny / "missing")]) == 2
+    assert capsys.readouterr().err == f"fingerprint: error: {tiny / 'missing'}: no such run directory\n"
+    assert main([str(tiny), "--threads", "0"]) == 2
+    assert "--threads 0: must be >= 1" in capsys.readouterr().err
 
 
 def test_the_fingerprint_sees_one_ulp_in_the_physics_or_in_a_weight():

@@ -1,0 +1,78 @@
+"""What this machine computes, and whether it computes what a run's machine did:
+python -m results.fingerprint [RUN_DIR] [--threads N] [--torch-threads N] [--json]
+
+Prints this machine's fingerprint (curriculum.fingerprint: MuJoCo's rollouts, the scenarios'
+observations and events, each agent's networks; computed afresh, about 4 s) at the given
+thread counts, with the kernel environment it was computed under (MKL_CBWR and the like).
+With RUN_DIR (a run directory that has provenance.json), the thread counts default to its last
+sitting's, and it says what differs from that sitting (commit, libraries, CPU, threads,
+environment) and which fingerprint entries differ: equal entries mean a rerun here computes
+what the run's machine computed, so its rows match on the same code. Exit status 0 when every
+entry is equal (or with no RUN_DIR), 1 when some differ, 2 on bad input.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from curriculum import provenance
+from curriculum.rerun import COMPONENT
+from curriculum.run_dir import RunDirError
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m results.fingerprint", description=__doc__.splitlines()[0])
+    p.add_argument("run", type=Path, nargs="?", metavar="RUN_DIR", help="compare with this run's last sitting")
+    p.add_argument("--threads", type=int, help="MuJoCo threads (default: RUN_DIR's, else 1)")
+    p.add_argument("--torch-threads", type=int, help="torch threads (default: RUN_DIR's, else 1)")
+    p.add_argument("--json", action="store_true", help="print the fingerprint as one JSON object")
+    a = p.parse_args(argv)
+    source = None
+    try:
+        if a.run is not None:
+            if not a.run.is_dir():
+                raise RunDirError(f"{a.run}: no such run directory")
+            sittings = provenance.read(a.run)
+            if not sittings:
+                raise RunDirError(f"{a.run} has no provenance.json (made before runs recorded it): "
+                                  "nothing to compare with")
+            source = sittings[-1]
+        for name in ("threads", "torch_threads"):
+            if getattr(a, name) is not None and getattr(a, name) < 1:
+                raise RunDirError(f"--{name.replace('_', '-')} {getattr(a, name)}: must be >= 1")
+    except RunDirError as e:
+        print(f"fingerprint: error: {e}", file=sys.stderr)
+        return 2
+    threads = (source or {}).get("threads", {})
+    mujoco = a.threads or threads.get("mujoco") or 1
+    torch_threads = a.torch_threads or threads.get("torch") or 1
+    here = provenance.collect(mujoco, torch_threads, cached=False)
+    if a.json:
+        print(json.dumps(here["fingerprint"], sort_keys=True))
+    else:
+        print(f"this machine ({here['cpu']['model']}, MuJoCo threads {mujoco}, torch threads {torch_threads}, "
+              f"kernel environment {here['environment'] or 'none'}):")
+        for key, value in sorted(here["fingerprint"].items()):
+            print(f"  {key:18} {value}")
+    if source is None:
+        return 0
+    diffs = provenance.differences(source, here)
+    parts = provenance.fingerprint_parts(source, here)
+    print(f"against {a.run}'s last sitting ({source.get('time')}, {source.get('host')}, "
+          f"{source.get('cpu', {}).get('model')}): " + ("; ".join(diffs) if diffs else "nothing else differs"))
+    if not source.get("fingerprint"):
+        print("fingerprint: that sitting records none, so nothing to compare it with")
+        return 0
+    if not parts:
+        print(f"fingerprint: all {len(source.get('fingerprint') or {})} entries equal: this machine computes what "
+              "the run's did (on its code, a rerun matches row for row)")
+        return 0
+    who = sorted({COMPONENT[k.split("/")[0]] for k in parts})
+    print(f"fingerprint: differs in {', '.join(parts)}: {' and '.join(who)} computes differently here")
+    return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
