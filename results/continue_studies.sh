@@ -32,6 +32,10 @@ runs_dir() {  # <published> <experiment or search=preset>: where its run directo
     case "$2" in *=*) echo "$RUNS/$1" ;; *) echo "$RUNS/$2" ;; esac
 }
 
+selector() {  # a study's experiment, or a search's preset as given (search=ppo)
+    case "$1" in *=*) echo "$1" ;; *) echo "+experiment=$1" ;; esac
+}
+
 studies() {  # "<published> <runs dir>", once per study though several arguments run parts of one
     local -A seen=()
     for spec in "$@"; do
@@ -50,8 +54,7 @@ publish_all() {
 lane() {
     for spec in "$@"; do
         IFS=: read -r name study overrides <<< "$spec"
-        case "$study" in *=*) pick=$study ;; *) pick=+experiment=$study ;; esac
-        $PY "$RUN_PY" -m "$pick" ${overrides//:/ } hydra.sweep.dir="$(runs_dir "$name" "$study")" \
+        $PY "$RUN_PY" -m "$(selector "$study")" ${overrides//:/ } hydra.sweep.dir="$(runs_dir "$name" "$study")" \
             sim.nthread=1 progress=false || return
     done
 }
@@ -95,18 +98,8 @@ for pid in "${lanes[@]}"; do
 done
 stop_publisher
 publish_all "$@"
-for spec in "$@"; do  # where every study stands now (python -m results.status; a search: its trials)
+for spec in "$@"; do  # where every study and search stands now (python -m results.status)
     IFS=: read -r name study overrides <<< "$spec"
-    case "$study" in
-        *=*) [ -f "$(runs_dir "$name" "$study")/optuna.journal" ] && $PY -c 'import collections, sys, optuna
-optuna.logging.set_verbosity(optuna.logging.WARNING)
-from optuna.storages import JournalStorage
-from optuna.storages.journal import JournalFileBackend
-study = optuna.load_study(study_name=None, storage=JournalStorage(JournalFileBackend(sys.argv[2])))
-states = collections.Counter(t.state.name.lower() for t in study.trials)
-print(f"search {sys.argv[1]}: {len(study.trials)} trials:", ", ".join(f"{n} {s}" for s, n in sorted(states.items())))' \
-                "$name" "$(runs_dir "$name" "$study")/optuna.journal" < /dev/null ;;
-        *) $PY -m results.status +experiment="$study" ${overrides//:/ } hydra.sweep.dir="$(runs_dir "$name" "$study")" < /dev/null ;;
-    esac
+    $PY -m results.status "$(selector "$study")" ${overrides//:/ } hydra.sweep.dir="$(runs_dir "$name" "$study")" < /dev/null
 done
 exit $status

@@ -11,6 +11,15 @@ over its last 1000 episodes (the median of their 100-episode stretches, so a pau
 machine asleep, does not read as a slow job); a job without rows is given the median pace of its condition's
 other seeds, or of the whole study's jobs if none has rows. Nothing is
 written and no lock is taken, so it is safe beside a running study.
+
+    python -m results.status search=ppo hydra.sweep.dir=runs/search_ppo_env3   # an Optuna search
+
+With the Optuna sweeper it lists the search's trials from its storage instead (the journal file
+in the sweep directory, or the storage URL given): each trial's state, value and run directory
+(its episodes, last evaluation and pace; a trial Optuna holds as running whose directory no live
+process holds is an orphan the next sweeper adopts and resumes), the best trial, and the hours
+left: running trials to their planned end (pruning may end them sooner) and each trial not yet
+asked (up to `n_trials`) at the median wall time of the finished ones.
 """
 from __future__ import annotations
 
@@ -51,19 +60,33 @@ class StatusError(ValueError):
     """The overrides do not name a study: the message says what is wrong."""
 
 
-def sweep_jobs(overrides: List[str]) -> List[List[str]]:
-    """Each job's overrides, in the order Hydra's basic sweeper launches them: the study's
-    sweeper params, then the command line's overrides (a key given twice keeps the last)."""
+def parse(overrides: List[str]):
     from hydra.core.override_parser.overrides_parser import OverridesParser
-    parse = OverridesParser.create().parse_overrides
     try:
-        given = parse(list(overrides))
+        return OverridesParser.create().parse_overrides(list(overrides))
     except Exception as e:  # hydra's OverrideParseException, with a caret under the bad character
         raise StatusError(" ".join(str(e).split())) from None
-    cfg = compose([o.input_line for o in given if not o.is_sweep_override()])  # for the study's params
-    if "BasicSweeper" not in str(cfg.hydra.sweeper.get("_target_", "")):
-        raise StatusError(f"hydra.sweeper is {cfg.hydra.sweeper.get('_target_')}: status lists the "
-                          "jobs of a grid (the basic sweeper); an Optuna sweep's trials are in its storage")
+
+
+def sweep_config(overrides: List[str]):
+    """The config the sweep composes from the overrides that are not sweeps (its sweeper, its params)."""
+    return compose([o.input_line for o in parse(overrides) if not o.is_sweep_override()])
+
+
+def sweeper_kind(cfg) -> str:
+    target = str(cfg.hydra.sweeper.get("_target_", ""))
+    if "BasicSweeper" in target:
+        return "grid"
+    if "stepwise_optuna_sweeper" in target:
+        return "optuna"
+    raise StatusError(f"hydra.sweeper is {target}: status lists a grid's jobs (the basic sweeper) "
+                      "or an Optuna search's trials (hydra/sweeper=optuna, search=...)")
+
+
+def sweep_jobs(overrides: List[str], cfg) -> List[List[str]]:
+    """Each job's overrides, in the order Hydra's basic sweeper launches them: the study's
+    sweeper params, then the command line's overrides (a key given twice keeps the last)."""
+    given = parse(overrides)
     params = [f"{k}={v}" for k, v in (cfg.hydra.sweeper.params or {}).items()]
     choices = {}
     for o in parse(params) + given:
@@ -213,6 +236,65 @@ def table(jobs: List[Job], lanes: int) -> str:
     return "\n".join(lines + ["", summary])
 
 
+def search_table(cfg, lanes: int) -> str:
+    """An Optuna search's trials, from its storage (read only), as a table and a summary line."""
+    import optuna
+
+    from curriculum.experiment import saved_config
+    from curriculum.stages import planned_episodes
+    from sweeps.study import is_url, open_storage
+    sweep = Path(cfg.hydra.sweep.dir)
+    sc = cfg.hydra.sweeper
+    storage = sc.storage or str(sweep / "optuna.journal")
+    file = storage.split("sqlite:///", 1)[1] if storage.startswith("sqlite:///") else storage
+    if file != storage or not is_url(storage):  # a file that is not there: said, not created
+        if not Path(file).exists():
+            return f"{storage}: no such storage yet, so no trial of {sc.study_name!r} has started (n_trials {sc.n_trials})"
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    try:
+        study = optuna.load_study(study_name=sc.study_name, storage=open_storage(storage))
+    except KeyError:
+        raise StatusError(f"{storage} holds no study named {sc.study_name!r}") from None
+    trials = study.trials
+    lines = ["| trial | state | value | episodes | planned | last eval | pace (ep/min) | left (h) | wall (h) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    hours, walls, counts = 0.0, [], {}
+    for t in trials:
+        job = Job(name=f"trial_{t.number}", path=sweep / f"trial_{t.number}", planned=0)
+        if (job.path / ".hydra" / "config.yaml").exists():
+            job.planned = planned_episodes(saved_config(job.path, f"status: {job.path}").curriculum)
+            read_state(job)
+        state = t.state.name.lower()
+        if t.state == optuna.trial.TrialState.RUNNING:
+            state = job.state if job.state != "not started" else "running (no rows yet)"
+            state = "orphaned (stopped: the next sweeper resumes it)" if state == "stopped" else state
+        summary = job.path / "summary.json"
+        wall = json.loads(summary.read_text()).get("wall_seconds") if summary.exists() else None
+        if wall and t.state.is_finished():
+            walls.append(wall / 3600)
+        left = job.left / job.pace / 60 if not t.state.is_finished() and job.planned and job.pace else None
+        hours += left or 0.0
+        counts[state.split(" (")[0]] = counts.get(state.split(" (")[0], 0) + 1
+        value = "-" if t.value is None else f"{t.value:.4g}"
+        lines.append(f"| {t.number} | {state} | {value} | {job.episodes} | {job.planned or '-'} | "
+                     f"{'-' if job.last_eval is None else f'{job.last_eval:.3f}'} | "
+                     f"{'-' if not job.pace else f'{job.pace:.1f}'} | {'-' if left is None else f'{left:.3g}'} | "
+                     f"{'-' if not wall else f'{wall / 3600:.3g}'} |")
+    unasked = max(0, sc.n_trials - len(trials))
+    text = (f"{sweep}: study {sc.study_name!r}, {len(trials)} of {sc.n_trials} trials: "
+            + (", ".join(f"{n} {s}" for s, n in counts.items()) or "none yet"))
+    done = [t for t in trials if t.state == optuna.trial.TrialState.COMPLETE]
+    if done and len(study.directions) == 1:
+        best = study.best_trial
+        text += f"; best value {best.value:.4g} (trial {best.number})"
+    if walls:
+        hours += unasked * statistics.median(walls)
+        text += f"; about {hours:.1f} h of one core left ({hours / lanes:.1f} h on {lanes} lanes)"
+    elif unasked or any(not t.state.is_finished() for t in trials):
+        text += "; no trial has finished yet, so no estimate of the hours left"
+    return "\n".join(lines + ["", text])
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m results.status", description=__doc__.splitlines()[0])
     p.add_argument("overrides", nargs="+", help="what `python run.py -m` is given, e.g. +experiment=paper_env3")
@@ -226,7 +308,11 @@ def main(argv=None) -> int:
     from curriculum.run_dir import RunDirError
     try:
         with configs():
-            jobs = [read_state(job_of(o)) for o in sweep_jobs(args.overrides)]
+            cfg = sweep_config(args.overrides)
+            if sweeper_kind(cfg) == "optuna":
+                print(search_table(cfg, args.lanes))
+                return 0
+            jobs = [read_state(job_of(o)) for o in sweep_jobs(args.overrides, cfg)]
     except (StatusError, ConfigError, RunDirError) as e:
         print(f"status: error: {e}", file=sys.stderr)
         return 2

@@ -335,14 +335,19 @@ def test_continue_studies_runs_a_search_as_two_sweepers_of_one_study_and_continu
            "PY": sys.executable, "MUJOCO_GL": "disable"}
     res = subprocess.run([str(script), spec], cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-2000:]
-    assert "search tiny_search: 3 trials: 3 complete" in res.stdout  # two lanes, n_trials in all
+    # results.status at the end: the trials from the storage, each with its run directory's episodes
+    table = [line.split(" | ") for line in res.stdout.splitlines() if line.startswith("| ") and line[2].isdigit()]
+    assert sorted(int(r[0][2:]) for r in table) == [0, 1, 2] and {r[1] for r in table} == {"complete"}
+    assert all(r[3] == r[4] == "8" for r in table)  # episodes run = planned
+    best = max(table, key=lambda r: float(r[2]))
+    assert f"3 of 3 trials: 3 complete; best value {best[2]} (trial {best[0][2:]}); about 0.0 h" in res.stdout
     pub = tmp_path / "published" / "tiny_search"
     assert (pub / "optuna.journal.gz").exists() and len(list(pub.glob("trial_*/summary.json"))) == 3
     # a new machine: the search restored with its storage, nothing more asked
     res = subprocess.run([str(script), spec], cwd=ROOT, env={**env, "RUNS": str(tmp_path / "second")},
                          capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-2000:]
-    assert "restored 3 runs" in res.stdout and "search tiny_search: 3 trials: 3 complete" in res.stdout
+    assert "restored 3 runs" in res.stdout and "3 of 3 trials: 3 complete; best value" in res.stdout
     assert sorted(p.name for p in (tmp_path / "second" / "tiny_search").glob("trial_*")) == \
         ["trial_0", "trial_1", "trial_2"]
 
