@@ -121,28 +121,35 @@ class AwayReward:
         return -extrinsic if self.terms is None else self.terms(ev).sum(1)
 
 
-def anchor_attackers(cfg: OpponentConfig, attacker_layout: dict) -> list:
+def anchor_attackers(cfg: OpponentConfig, attacker_layout: dict, slices: dict) -> list:
     """(name, agent) per opponent.anchors entry: a finished run's attackers, whose observations
-    must be laid out as this run's. ConfigError or RunDirError names a bad entry."""
+    must be laid out as this run's, or scripted attackers (opponents/attackers.py) playing from
+    this run's observation `slices`. ConfigError or RunDirError names a bad entry."""
     from curriculum.checkpoint import layout_of
     from curriculum.evaluation import saved_policy
+    from opponents.attackers import scripted_attackers
     out = []
     for k, entry in enumerate(cfg.anchors or []):
         where = f"opponent.anchors[{k}]"
         entry = dict(entry.items()) if hasattr(entry, "items") else {"run": entry}
-        unknown = sorted(set(entry) - {"name", "run"})
-        if unknown or "run" not in entry:
-            raise ConfigError(f"{where}: {'unknown key ' + unknown[0] if unknown else 'no run'}; "
-                              "an anchor is a run directory, or {name: ..., run: <run directory>}")
-        try:
-            saved, _, agent = saved_policy(Path(str(entry["run"])), defenders=0, opponents="still")
-        except (ConfigError, RunDirError) as e:
-            raise type(e)(f"{where}: {e}") from None
-        theirs = layout_of(saved.env.max_defenders, saved.env.history_obs)
-        if theirs != attacker_layout:
-            raise ConfigError(f"{where}: {entry['run']}'s attackers observe layout {theirs}, and this run's "
-                              f"is {attacker_layout}; an anchor needs the same env.max_defenders and env.history_obs")
-        name = str(entry.get("name") or Path(str(entry["run"])).name)
+        unknown = sorted(set(entry) - {"name", "run", "scripted"})
+        if unknown or ("run" in entry) == ("scripted" in entry):
+            raise ConfigError(f"{where}: {'unknown key ' + unknown[0] if unknown else 'give run or scripted'}; "
+                              "an anchor is a run directory, {name: ..., run: <run directory>} or "
+                              "{name: ..., scripted: relay} (or scripted: {name: relay, speed: 0.5})")
+        if "scripted" in entry:
+            label, agent = scripted_attackers(entry["scripted"], slices, f"{where}.scripted")
+        else:
+            try:
+                saved, _, agent = saved_policy(Path(str(entry["run"])), defenders=0, opponents="still")
+            except (ConfigError, RunDirError) as e:
+                raise type(e)(f"{where}: {e}") from None
+            theirs = layout_of(saved.env.max_defenders, saved.env.history_obs)
+            if theirs != attacker_layout:
+                raise ConfigError(f"{where}: {entry['run']}'s attackers observe layout {theirs}, and this run's is "
+                                  f"{attacker_layout}; an anchor needs the same env.max_defenders and env.history_obs")
+            label = Path(str(entry["run"])).name
+        name = str(entry.get("name") or label)
         if name in [n for n, _ in out]:
             raise ConfigError(f"{where}: a second anchor named {name!r}; give it another `name`")
         out.append((name, agent))

@@ -186,10 +186,14 @@ class Orchestrator:
             seed=cfg.seed + 100_003, threads=cfg.sim.nthread, attackers=self.agent, run_dir=self.run_dir,
             make_attacker=lambda: make_agent(cfg.agent, spec.dim, cfg.sim.num_envs, seed=cfg.seed, obs_spec=spec),
             attacker_layout=self.layout)
-        if cfg.opponent.anchors and not learned_count([self.eval_task], "the final task"):
-            raise ConfigError("opponent.anchors: the final task's defenders are scripted; anchors play the "
-                              "defender learner, so the final task needs env.opponents=learn")
-        self.anchors = [] if self.away is None else anchor_attackers(cfg.opponent, self.layout)
+        # checked in every run, played where the final task's defenders learn: a study may declare
+        # them for all its conditions
+        anchors = anchor_attackers(cfg.opponent, self.layout, layout.slices(cfg.env.max_defenders, cfg.env.history_obs))
+        read = self.away is not None and learned_count([self.eval_task], "the final task")
+        if anchors and not read:
+            print("stepwise: warning: opponent.anchors not played: the final task's defenders are scripted "
+                  "(anchors read the defender learner: env.opponents=learn)", file=sys.stderr, flush=True)
+        self.anchors = anchors if read else []
         saved = {count for kind, count in self.kinds if kind == "saved"}
         if cfg.opponent.saved is not None and not saved:
             raise ConfigError(f"opponent.saved={cfg.opponent.saved}: no task plays opponent `saved`; "

@@ -71,18 +71,22 @@ def _slot(entry, speed: float, where: str) -> Slot:
         name, given = entry, {}
     if not isinstance(name, str) or name not in OPPONENTS:
         raise ConfigError(f"{where}={name!r}: unknown opponent; registered: {', '.join(OPPONENTS)}")
-    allowed = OPPONENTS[name].options
-    values = {k: default for k, (default, _) in allowed.items()}
-    values["speed"] = speed
+    values = read_options(OPPONENTS[name].options, given, where, f"opponent {name!r}", speed=speed)
+    return Slot(name, tuple(sorted(values.items())))
+
+
+def read_options(allowed: dict, given: dict, where: str, what: str, **defaults) -> dict:
+    """Every declared option's value: `given`'s (checked against its range), else `defaults`'
+    or the declared default. ConfigError names a key `what` lacks or a value out of range."""
+    values = {k: default for k, (default, _) in allowed.items()} | defaults
     for key, value in given.items():
         if key not in allowed:
-            raise ConfigError(f"{where}.{key}: not an option of opponent {name!r}; its options: "
-                              f"name, {', '.join(allowed)}")
+            raise ConfigError(f"{where}.{key}: not an option of {what}; its options: name, {', '.join(allowed)}")
         low, high = allowed[key][1]
         if not _number(value) or not low <= value <= high:
             raise ConfigError(f"{where}.{key}={value!r}: must be a number in [{low:g}, {high:g}]")
         values[key] = float(value)
-    return Slot(name, tuple(sorted(values.items())))
+    return values
 
 
 def resolve(opponents, speed, defenders: int, max_defenders: int, where: str = "env") -> Tuple[Slot, ...]:

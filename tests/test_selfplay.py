@@ -34,8 +34,11 @@ def finished(tmp_path_factory):
     root = tmp_path_factory.mktemp("finished")
     res = run(["-m", *SELFPLAY, "curriculum.stages.train.episodes=8", "seed=0,1", f"hydra.sweep.dir={root / 'sp'}"])
     assert res.returncode == 0, res.stderr[-2000:]
-    res = run([*SELFPLAY, "env.opponents=still", "curriculum.stages.train.episodes=8", f"hydra.run.dir={root / 'still'}"])
+    # anchors declared where no defender learns (a study's cones condition): checked, not played
+    res = run([*SELFPLAY, "env.opponents=still", "curriculum.stages.train.episodes=8", "opponent.anchors=[{scripted:relay}]",
+               f"hydra.run.dir={root / 'still'}"])
     assert res.returncode == 0, res.stderr[-2000:]
+    (root / "still.stderr").write_text(res.stderr)
     return root
 
 
@@ -333,19 +336,25 @@ def test_the_frozen_team_plays_its_latest_at_latest_ratio_else_a_snapshot_by_the
 def test_anchors_play_the_defender_learner_against_a_finished_runs_attackers_each_evaluation(tmp_path, finished):
     still = finished / "still"
     out = tmp_path / "anchored"
-    res = run([*SELFPLAY, f"opponent.anchors=[{still},{{name:again,run:{still}}}]", f"hydra.run.dir={out}"])
+    res = run([*SELFPLAY, f"opponent.anchors=[{still},{{name:again,run:{still}}},{{scripted:relay}},"
+               "{name:slow,scripted:{name:relay,speed:0.5}}]", f"hydra.run.dir={out}"])
     assert res.returncode == 0, res.stderr[-2000:]
     evals = rows(out / "eval.csv")
     assert len(evals) == 3
     for r in evals:  # the defenders' win rate over eval.episodes=2 games against each anchor
-        assert {float(r["defended_still"]), float(r["defended_again"])} <= {0.0, 0.5, 1.0}
+        assert {float(r[f"defended_{a}"]) for a in ("still", "again", "relay", "slow")} <= {0.0, 0.5, 1.0}
         assert float(r["rating_attackers"]) + float(r["rating_defenders"]) == pytest.approx(2400, abs=0.01)
     ratings = rows(out / "ratings.csv")
     assert {r["player"] for r in ratings} == {"attackers", "defenders"}
     assert int(ratings[-1]["games"]) == 24  # every training episode was a game
+    warned = (finished / "still.stderr").read_text()
+    assert "stepwise: warning: opponent.anchors not played: the final task's defenders are scripted" in warned
+    assert not [k for k in rows(still / "eval.csv")[0] if k.startswith("defended_")]
     for bad, needle in (([f"opponent.anchors=[{tmp_path / 'nowhere'}]"], "opponent.anchors[0]: "),
                         ([f"opponent.anchors=[{still}]", "env.history_obs=false"], "an anchor needs the same"),
-                        ([f"opponent.anchors=[{still}]", "env.opponents=chase"], "the final task's defenders are scripted")):
+                        (["opponent.anchors=[{scripted:rely}]", "env.opponents=chase"],
+                         "opponent.anchors[0].scripted='rely': unknown scripted attacker; registered: relay"),
+                        ([f"opponent.anchors=[{{run:{still},scripted:relay}}]"], "give run or scripted")):
         res = run([*SELFPLAY, *bad, f"hydra.run.dir={tmp_path / 'bad'}"])
         assert res.returncode == 2 and needle in res.stderr, res.stderr[-1500:]
         assert len([line for line in res.stderr.splitlines() if line.strip()]) == 1, res.stderr

@@ -56,6 +56,10 @@ def test_each_study_composes_and_runs_end_to_end_at_a_tiny_budget(study, extra, 
         found.add(tuple(line.split(": ")[1] for line in cfg.splitlines()
                         if line.startswith("  name: ") and not line.startswith("    ")))
     assert {c[:3] for c in found} == conditions  # env, reward, curriculum names (agent follows)
+    if study == "selfplay_env3":  # the relay anchor reads the defender learners, where there are any
+        for name in jobs:
+            head = (sweep / name / "eval.csv").read_text().splitlines()[0].split(",")
+            assert ("defended_relay" in head) == ("selfplay" in name), (name, head)
 
 
 def test_the_full_study_configs_sweep_five_seeds_per_condition():

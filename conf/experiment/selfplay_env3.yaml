@@ -24,6 +24,8 @@ opponent:
   snapshot_every: 5
   window: 10
   sampler: {name: pfsp, weighting: squared, floor: 0.05}
+  anchors:                   # the defender learner read each evaluation against attackers that do not learn
+    - {scripted: relay}      # (played where the final task's defenders learn: selfplay, to_selfplay)
 
 eval:
   every: 500
