@@ -242,17 +242,18 @@ def search_table(cfg, lanes: int) -> str:
 
     from curriculum.experiment import saved_config
     from curriculum.stages import planned_episodes
-    from sweeps.study import is_url, open_storage
+    from results.optuna_report import read_storage
     sweep = Path(cfg.hydra.sweep.dir)
     sc = cfg.hydra.sweeper
     storage = sc.storage or str(sweep / "optuna.journal")
+    url = "://" in storage
     file = storage.split("sqlite:///", 1)[1] if storage.startswith("sqlite:///") else storage
-    if file != storage or not is_url(storage):  # a file that is not there: said, not created
+    if file != storage or not url:  # a file that is not there: said, not created
         if not Path(file).exists():
             return f"{storage}: no such storage yet, so no trial of {sc.study_name!r} has started (n_trials {sc.n_trials})"
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     try:
-        study = optuna.load_study(study_name=sc.study_name, storage=open_storage(storage))
+        study = optuna.load_study(study_name=sc.study_name, storage=read_storage(storage, url))
     except KeyError:
         raise StatusError(f"{storage} holds no study named {sc.study_name!r}") from None
     trials = study.trials
