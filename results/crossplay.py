@@ -4,7 +4,10 @@
         still chase@0.5 keeper+chase@1 --episodes 32 --out docs/results/selfplay_env3/crossplay
 
 Rows are the attacker runs' conditions (as compare.py labels them; the runs under each
---attackers directory, searched recursively). Columns are defender groups: a directory's
+--attackers directory, searched recursively), and any scripted attacker given among them
+(`relay`, `relay@0.5`: opponents/attackers.py), which plays every attacker run's final task
+from that run's episode starts, so its row reads the defenders against an attacker that never
+learned, over the same starts and as many runs. Columns are defender groups: a directory's
 finished self-play runs (opponent=learn; their away learner's last weights), grouped by
 condition, or a scripted setting written as `name`, `name@speed` or `a+b@speed` (`still`,
 `chase@0.5`, `keeper+chase@1`, the labels eval.csv's panel columns use). Every attacker run plays
@@ -75,6 +78,30 @@ def defender_groups(entries) -> dict:
     return groups
 
 
+def attacker_entries(entries) -> tuple:
+    """(directories, [(row, label, config -> policy)]): `relay` or `relay@0.5` is a scripted attacker
+    (opponents/attackers.py), played on each attacker run's final task and starts."""
+    from envs import layout
+    from opponents.attackers import ATTACKERS, scripted_attackers
+    dirs, rows = [], []
+    for entry in entries:
+        if Path(entry).is_dir():
+            dirs.append(entry)
+            continue
+        name, _, speed = entry.partition("@")
+        if name not in ATTACKERS:
+            raise CompareError(f"--attackers {entry}: neither a directory nor a scripted attacker "
+                               f"(registered: {', '.join(ATTACKERS)})")
+        try:
+            options = {"name": name, **({"speed": float(speed)} if speed else {})}
+        except ValueError:
+            raise CompareError(f"--attackers {entry}: the speed after @ must be a number in [0, 1]") from None
+        label = scripted_attackers(options, {}, f"--attackers {entry}")[0]  # checks the options
+        rows.append((f"{label} (scripted)", label, lambda cfg, o=options, e=entry: scripted_attackers(
+            o, layout.slices(cfg.env.max_defenders, cfg.env.history_obs), f"--attackers {e}")[1]))
+    return dirs, rows
+
+
 def play(attacker_run: Path, attackers: tuple, member, episodes: int, seed: int, defenders_cache: dict) -> float:
     """The attackers of attacker_run (its config and agent, from saved_policy) against one
     defender member: their success rate."""
@@ -139,27 +166,34 @@ def main(argv=None) -> int:
     try:
         if args.episodes < 1:
             raise ConfigError(f"--episodes {args.episodes}: must be >= 1")
-        runs = [r for r in find_runs(args.attackers) if r.status == "finished"]
+        dirs, scripted_rows = attacker_entries(args.attackers)
+        runs = [r for r in find_runs(dirs) if r.status == "finished"] if dirs else []
         if not runs:
-            raise CompareError(f"no finished runs in {', '.join(args.attackers)}")
+            raise CompareError(f"no finished runs in {', '.join(dirs)}" if dirs else
+                               "--attackers: a scripted attacker plays the final tasks of attacker runs; "
+                               "give at least one run or study directory beside it")
         label_conditions(runs)
         runs.sort(key=lambda r: (r.condition, r.config.get("seed")))
         groups = defender_groups(args.defenders)
-        pairs, cache = [], {}
-        for r in runs:
+        pairs, cache, players = [], {}, []
+        for r in runs:  # (row, player id, run, seed, config, policy): each run's attackers, then the scripted
             cfg, _, agent = saved_policy(r.path, defenders=0, opponents="still")  # once per attacker run
+            players.append((r.condition, str(r.path), r, cfg, agent))
+        players += [(row, f"{label} on {r.path}", r, cfg, make(cfg)) for row, label, make in scripted_rows
+                    for _, _, r, cfg, _ in list(players)]
+        for row, who, r, cfg, agent in players:
             for name, members in groups.items():
                 for member in members:
                     rate = play(r.path, (cfg, agent), member, args.episodes, args.seed, cache)
-                    pairs.append({"attackers": r.condition, "attacker_run": str(r.path), "seed": r.config.get("seed"),
+                    pairs.append({"attackers": row, "attacker_run": who, "seed": r.config.get("seed"),
                                   "defenders": name, "defender": str(member[1]) if member[0] == "learned" else name,
                                   "episodes": args.episodes, "success_rate": rate})
-                print(f"{r.path.name} vs {name}: {np.mean([q['success_rate'] for q in pairs[-len(members):]]):.3f}",
-                      file=sys.stderr)
+                print(f"{who if row != r.condition else r.path.name} vs {name}: "
+                      f"{np.mean([q['success_rate'] for q in pairs[-len(members):]]):.3f}", file=sys.stderr)
     except (CompareError, ConfigError, RunDirError) as e:
         print(f"crossplay: error: {e}", file=sys.stderr)
         return 2
-    rows, cols = list(dict.fromkeys(r.condition for r in runs)), list(groups)
+    rows, cols = list(dict.fromkeys(row for row, *_ in players)), list(groups)
     cells = []
     for a in rows:
         for d in cols:

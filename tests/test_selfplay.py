@@ -364,24 +364,29 @@ def test_anchors_play_the_defender_learner_against_a_finished_runs_attackers_eac
 def test_crossplay_plays_every_attacker_run_against_every_defender_member_and_refuses_bad_ones(tmp_path, finished):
     sp = finished / "sp"
     out = tmp_path / "cp"
-    res = run(["results.crossplay", "--attackers", str(sp), "--defenders", str(sp), "still", "keeper+chase@0.5",
+    res = run(["results.crossplay", "--attackers", str(sp), "relay", "--defenders", str(sp), "still", "keeper+chase@0.5",
                "--episodes", "3", "--out", str(out)], script="-m")
     assert res.returncode == 0, res.stderr[-2000:]
     pairs, cells = rows(out / "crossplay_pairs.csv"), rows(out / "crossplay.csv")
-    # 2 attacker runs x (2 learned defender runs + 2 scripted settings)
-    assert len(pairs) == 8 and {p["defenders"] for p in pairs} == {"sp", "still", "keeper+chase@0.5"}
+    # (2 attacker runs + the scripted relay on each run's starts) x (2 learned defender runs + 2 scripted settings)
+    assert len(pairs) == 16 and {p["defenders"] for p in pairs} == {"sp", "still", "keeper+chase@0.5"}
     assert {p["defender"] for p in pairs if p["defenders"] == "sp"} == {str(sp / "0"), str(sp / "1")}
+    assert {p["attacker_run"] for p in pairs if p["attackers"] == "relay (scripted)"} == \
+        {f"relay on {sp / '0'}", f"relay on {sp / '1'}"}
     for c in cells:
-        mine = [float(p["success_rate"]) for p in pairs if p["defenders"] == c["defenders"]]
+        mine = [float(p["success_rate"]) for p in pairs if p["defenders"] == c["defenders"] and p["attackers"] == c["attackers"]]
         assert float(c["success"]) == pytest.approx(np.mean(mine))
         assert float(c["ci_low"]) <= float(c["success"]) <= float(c["ci_high"]) and c["attacker_runs"] == "2"
-    assert "| attackers | runs | sp | still | keeper+chase@0.5 | mean |" in (out / "crossplay.md").read_text()
+    table = (out / "crossplay.md").read_text()
+    assert "| attackers | runs | sp | still | keeper+chase@0.5 | mean |" in table and "| relay (scripted) | 2 |" in table
     assert (out / "crossplay.png").stat().st_size > 1000
     still = finished / "still"
     for bad, needle in ((["--defenders", str(still)], "no stage of its curriculum has learned defenders"),
                         (["--defenders", "kicker@1"], "'kicker' is neither a directory nor a scripted opponent"),
                         (["--defenders", "chase@fast"], "the speed after @ must be a number"),
-                        (["--defenders", "chase", "--episodes", "0"], "--episodes 0: must be >= 1")):
+                        (["--defenders", "chase", "--episodes", "0"], "--episodes 0: must be >= 1"),
+                        (["relay@2", "--defenders", "chase"], "--attackers relay@2.speed=2.0: must be a number in [0, 1]"),
+                        (["dribbler", "--defenders", "chase"], "--attackers dribbler: neither a directory nor a scripted")):
         res = run(["results.crossplay", "--attackers", str(sp), *bad], script="-m")
         assert res.returncode == 2 and needle in res.stderr, res.stderr[-1500:]
 
