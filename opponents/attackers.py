@@ -54,7 +54,8 @@ def relay(obs, sl, speed, behind):
     mate = obs[..., sl["teammate_0_ego_position"]][..., :2]
     to_goal = unit(goal - ball)
     # behind the ball, nearly in line with the goal: drive through it; else to `behind` m behind it
-    lined_up = ((ball * to_goal).sum(-1) > 0) & (np.abs(ball[..., 0] * to_goal[..., 1] - ball[..., 1] * to_goal[..., 0]) < 0.3)
+    off_line = np.abs(ball[..., 0] * to_goal[..., 1] - ball[..., 1] * to_goal[..., 0])  # m from the ball-goal line
+    lined_up = ((ball * to_goal).sum(-1) > 0) & (off_line < 0.3)
     target = np.where(lined_up[..., None], ball + to_goal, ball - behind * to_goal)
     roll, steer = _drive_at(target, obs[..., sl["sensors_gyro"]][..., 2])
     nearer = np.linalg.norm(ball, axis=-1) <= np.linalg.norm(ball - mate, axis=-1)

@@ -176,7 +176,7 @@ def main(argv=None) -> int:
         runs.sort(key=lambda r: (r.condition, r.config.get("seed")))
         groups = defender_groups(args.defenders)
         pairs, cache, players = [], {}, []
-        for r in runs:  # (row, player id, run, seed, config, policy): each run's attackers, then the scripted
+        for r in runs:  # players (row, id, run, config, policy): each run's attackers, then the scripted ones
             cfg, _, agent = saved_policy(r.path, defenders=0, opponents="still")  # once per attacker run
             players.append((r.condition, str(r.path), r, cfg, agent))
         players += [(row, f"{label} on {r.path}", r, cfg, make(cfg)) for row, label, make in scripted_rows
