@@ -75,6 +75,11 @@ UNCOMPARED = ("wall_seconds",)  # the only column that depends on the machine's 
 COMPONENT = {"physics": "MuJoCo", "episode": "the scenarios' observations and events", "torch": "torch"}
 
 
+def components(parts: List[str]) -> str:
+    """The components that fingerprint entries such as ['physics/2v2', 'torch/ppo'] belong to: 'MuJoCo and torch'."""
+    return " and ".join(sorted({COMPONENT[p.split("/")[0]] for p in parts}))
+
+
 def _last(source: Path):
     sittings = provenance.read(source)
     return sittings[-1] if sittings else None
@@ -120,8 +125,7 @@ def after(source: Path, out: Path) -> List[str]:
         return lines + ["rerun: the source records no provenance, so the cause cannot be named"]
     parts = provenance.fingerprint_parts(src, here)
     if parts:
-        who = sorted({COMPONENT[p.split("/")[0]] for p in parts})
-        lines.append(f"rerun: the fingerprints differ in {', '.join(parts)}: {' and '.join(who)} computes "
+        lines.append(f"rerun: the fingerprints differ in {', '.join(parts)}: {components(parts)} computes "
                      "differently on this machine or library set")
     elif (src.get("code") or {}).get("commit") != (here.get("code") or {}).get("commit") or \
             (src.get("code") or {}).get("diff") != (here.get("code") or {}).get("diff"):

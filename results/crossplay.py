@@ -42,16 +42,21 @@ CELL_COLUMNS = ["attackers", "defenders", "success", "ci_low", "ci_high", "attac
 PAIR_COLUMNS = ["attackers", "attacker_run", "seed", "defenders", "defender", "episodes", "success_rate"]
 
 
+def at_speed(text: str, flag: str):
+    """`name@speed` as (name, speed), speed None when not given; ConfigError for a speed not a number."""
+    from config_error import ConfigError
+    name, _, speed = text.partition("@")
+    try:
+        return name, float(speed) if speed else None
+    except ValueError:
+        raise ConfigError(f"{flag} {text}: the speed after @ must be a number in [0, 1]") from None
+
+
 def scripted(text: str) -> dict:
     """`a+b@speed` as env keys: {'opponents': ..., 'opponent_speed': ...}."""
-    from config_error import ConfigError
-    names, _, speed = text.partition("@")
-    try:
-        speed = float(speed) if speed else 1.0
-    except ValueError:
-        raise ConfigError(f"--defenders {text}: the speed after @ must be a number in [0, 1]") from None
+    names, speed = at_speed(text, "--defenders")
     parts = names.split("+")
-    return {"opponents": parts[0] if len(parts) == 1 else parts, "opponent_speed": speed}
+    return {"opponents": parts[0] if len(parts) == 1 else parts, "opponent_speed": 1.0 if speed is None else speed}
 
 
 def defender_groups(entries) -> dict:
@@ -88,14 +93,11 @@ def attacker_entries(entries) -> tuple:
         if Path(entry).is_dir():
             dirs.append(entry)
             continue
-        name, _, speed = entry.partition("@")
+        name, speed = at_speed(entry, "--attackers")
         if name not in ATTACKERS:
             raise CompareError(f"--attackers {entry}: neither a directory nor a scripted attacker "
                                f"(registered: {', '.join(ATTACKERS)})")
-        try:
-            options = {"name": name, **({"speed": float(speed)} if speed else {})}
-        except ValueError:
-            raise CompareError(f"--attackers {entry}: the speed after @ must be a number in [0, 1]") from None
+        options = {"name": name, **({} if speed is None else {"speed": speed})}
         label = scripted_attackers(options, {}, f"--attackers {entry}")[0]  # checks the options
         rows.append((f"{label} (scripted)", label, lambda cfg, o=options, e=entry: scripted_attackers(
             o, layout.slices(cfg.env.max_defenders, cfg.env.history_obs), f"--attackers {e}")[1]))

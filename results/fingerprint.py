@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 from curriculum import provenance
-from curriculum.rerun import COMPONENT
+from curriculum.rerun import components
 from curriculum.run_dir import RunDirError
 
 
@@ -69,8 +69,7 @@ def main(argv=None) -> int:
         print(f"fingerprint: all {len(source.get('fingerprint') or {})} entries equal: this machine computes what "
               "the run's did (on its code, a rerun matches row for row)")
         return 0
-    who = sorted({COMPONENT[k.split("/")[0]] for k in parts})
-    print(f"fingerprint: differs in {', '.join(parts)}: {' and '.join(who)} computes differently here")
+    print(f"fingerprint: differs in {', '.join(parts)}: {components(parts)} computes differently here")
     return 1
 
 

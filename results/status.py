@@ -47,6 +47,7 @@ class Job:
     resume_from: int = 0  # episodes a restart keeps (the checkpoint's; all of them when finished)
     last_eval: Optional[float] = None
     pace: Optional[float] = None  # episodes per minute of the job's own wall time
+    wall_seconds: Optional[float] = None  # a finished job's, from its summary.json
 
     @property
     def left(self) -> int:
@@ -166,7 +167,8 @@ def read_state(job: Job) -> Job:
     job.last_eval = evals[-1]["success_rate"] if evals else None
     job.pace = pace(rows[-PACE_WINDOW:])
     if summary.exists():
-        job.state = json.loads(summary.read_text()).get("status", "finished")
+        done = json.loads(summary.read_text())
+        job.state, job.wall_seconds = done.get("status", "finished"), done.get("wall_seconds")
         job.resume_from = job.episodes
         return job
     job.resume_from = checkpoint_episodes(job.path)
@@ -269,8 +271,7 @@ def search_table(cfg, lanes: int) -> str:
         if t.state == optuna.trial.TrialState.RUNNING:
             state = job.state if job.state != "not started" else "running (no rows yet)"
             state = "orphaned (stopped: the next sweeper resumes it)" if state == "stopped" else state
-        summary = job.path / "summary.json"
-        wall = json.loads(summary.read_text()).get("wall_seconds") if summary.exists() else None
+        wall = job.wall_seconds
         if wall and t.state.is_finished():
             walls.append(wall / 3600)
         left = job.left / job.pace / 60 if not t.state.is_finished() and job.planned and job.pace else None
