@@ -41,6 +41,18 @@ def is_url(storage: str) -> bool:
     return "://" in storage
 
 
+# PostgreSQL's codes for "already exists": a type or table another process made between this
+# one's check and its CREATE (unique_violation, duplicate_object, duplicate_table)
+_ALREADY_EXISTS = {"23505", "42710", "42P07"}
+
+
+def made_by_another(e: sqlalchemy.exc.DBAPIError) -> bool:
+    """Whether an error opening a storage is two processes creating Optuna's tables in a new
+    database at once; the loser retries and finds them made."""
+    code = getattr(e.orig, "sqlstate", None) or getattr(e.orig, "pgcode", None)
+    return isinstance(e, sqlalchemy.exc.IntegrityError) or code in _ALREADY_EXISTS
+
+
 def open_storage(storage: str, heartbeat: Optional[int] = None) -> optuna.storages.BaseStorage:
     """heartbeat: seconds between the heartbeats the sweeper records for its running trials
     in an RDB (see heartbeats); a journal file needs none, its sweepers share one machine."""
@@ -60,9 +72,8 @@ def open_storage(storage: str, heartbeat: Optional[int] = None) -> optuna.storag
             except sqlalchemy.exc.OperationalError as e:
                 raise ConfigError(f"hydra.sweeper.storage={storage!r}: cannot connect "
                                   f"({str(e.orig).strip().splitlines()[0] if e.orig else e})") from None
-            except sqlalchemy.exc.IntegrityError:
-                # two processes creating Optuna's tables in a new database at once: the loser retries
-                if attempt == 4:
+            except (sqlalchemy.exc.IntegrityError, sqlalchemy.exc.ProgrammingError) as e:
+                if not made_by_another(e) or attempt == 4:
                     raise
                 time.sleep(0.5 + attempt)
     path = Path(storage)

@@ -4,18 +4,20 @@ import json
 import os
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
 import optuna
 import pytest
+import sqlalchemy
 from optuna.distributions import CategoricalDistribution, FloatDistribution, IntDistribution
 from optuna.trial import TrialState
 
 from config_error import ConfigError
 from sweeps import space
 from sweeps.shared_study import fail_stale_trials, heartbeats
-from sweeps.study import open_storage
+from sweeps.study import made_by_another, open_storage
 from tests.cli import ROOT, TINY_SINGLE, run, start
 
 SWEEP = ["-m", "hydra/sweeper=optuna", "hydra.sweeper.sampler.name=random", "hydra.sweeper.sampler.seed=1",
@@ -146,6 +148,66 @@ def test_two_sweepers_on_one_storage_share_the_study_without_duplicates(backend,
     run_dirs = [t.user_attrs["run_dir"] for t in done]
     assert len(set(run_dirs)) == len(run_dirs)
     assert len({t.user_attrs["sweeper"] for t in done}) == 2  # both processes ran trials
+
+
+def pg_schema(name: str):
+    """An engine on the CI's PostgreSQL and a URL whose tables go to a fresh schema `name`:
+    for Optuna, a new database."""
+    url = os.environ.get("STEPWISE_PG_URL")
+    if not url:
+        pytest.skip("STEPWISE_PG_URL is not set (.ci/postgres.sh starts a local PostgreSQL)")
+    engine = sqlalchemy.create_engine(url)
+    with engine.begin() as c:
+        c.execute(sqlalchemy.text(f"DROP SCHEMA IF EXISTS {name} CASCADE"))
+        c.execute(sqlalchemy.text(f"CREATE SCHEMA {name}"))
+    return engine, f"{url}?options=-csearch_path%3D{name}"
+
+
+def test_opening_a_new_postgresql_storage_while_another_process_creates_its_tables_waits_and_succeeds():
+    schema = f"race_{os.getpid()}"
+    engine, url = pg_schema(schema)
+    opened = {}
+
+    def open_it():
+        try:
+            opened["storage"] = open_storage(url)
+        except Exception as e:  # the assertion below shows it
+            opened["error"] = repr(e)
+
+    with engine.connect() as other:  # another process, midway through creating Optuna's tables
+        other.execute(sqlalchemy.text(f"SET search_path TO {schema}"))
+        other.execute(sqlalchemy.text("CREATE TYPE studydirection AS ENUM ('NOT_SET', 'MINIMIZE', 'MAXIMIZE')"))
+        thread = threading.Thread(target=open_it)
+        thread.start()
+        for _ in range(300):  # until this one's CREATE TYPE waits for the other's transaction
+            with engine.connect() as watch:  # a new transaction: pg_stat_activity is read once in each
+                if watch.execute(sqlalchemy.text("SELECT count(*) FROM pg_stat_activity WHERE wait_event_type = "
+                                                 "'Lock' AND datname = current_database()")).scalar():
+                    break
+            time.sleep(0.1)
+        else:
+            pytest.fail(f"open_storage never waited on the other transaction: {opened}")
+        other.commit()
+    thread.join(60)
+    assert "storage" in opened, opened
+    optuna.create_study(study_name="s", storage=opened["storage"]).ask()
+    engine.dispose()
+
+
+def test_only_already_exists_errors_are_taken_for_another_process_making_the_tables():
+    schema = f"codes_{os.getpid()}"
+    engine, _ = pg_schema(schema)
+    with engine.connect() as c:
+        c.execute(sqlalchemy.text(f"SET search_path TO {schema}"))
+        c.execute(sqlalchemy.text("CREATE TYPE t AS ENUM ('a')"))
+        c.commit()
+        with pytest.raises(sqlalchemy.exc.ProgrammingError) as twice:
+            c.execute(sqlalchemy.text("CREATE TYPE t AS ENUM ('a')"))
+        c.rollback()
+        with pytest.raises(sqlalchemy.exc.ProgrammingError) as missing:
+            c.execute(sqlalchemy.text("SELECT * FROM no_such_table"))
+    assert made_by_another(twice.value) and not made_by_another(missing.value)
+    engine.dispose()
 
 
 def test_workers_share_one_study_in_one_sweep_dir(tmp_path):
