@@ -43,6 +43,30 @@ def read_storage(storage: str, url: bool):
     return optuna.storages.JournalStorage(JournalFileBackend(storage))
 
 
+def load_study(storage: str, name=None):
+    """The single-objective study `name` (or the storage's only one) with a completed trial, read
+    from a journal file, a published optuna.journal.gz or an RDB URL; ConfigError says what is wrong."""
+    import optuna
+    from optuna.trial import TrialState
+
+    from config_error import ConfigError
+    url = "://" in storage
+    if not url and not Path(storage).is_file():
+        raise ConfigError(f"{storage}: no such file (give a sweep's optuna.journal or an RDB URL)")
+    opened = read_storage(storage, url)
+    names = [s.study_name for s in optuna.get_all_study_summaries(opened)]
+    chosen = name if name is not None else (names[0] if len(names) == 1 else None)
+    if chosen not in names:
+        raise ConfigError(f"{storage}: " + (f"no study {name!r}" if name else "several studies")
+                          + f"; it holds {', '.join(names) or 'none'} (give --study)")
+    study = optuna.load_study(study_name=chosen, storage=opened)
+    if len(study.directions) > 1:
+        raise ConfigError(f"study {chosen!r} has {len(study.directions)} objectives; this reads single-objective studies")
+    if not study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)):
+        raise ConfigError(f"study {chosen!r} has no completed trial yet")
+    return study
+
+
 def figures(study, out: Path) -> list:
     """Optuna's figures of study as PNGs in out; the names of those it could not draw, and why."""
     import matplotlib
@@ -108,27 +132,11 @@ def main(argv=None) -> int:
     p.add_argument("--top", type=int, default=5, help="best completed trials in best.md (5)")
     p.add_argument("--out", type=Path, required=True, help="a directory for the figures, trials.csv and best.md")
     args = p.parse_args(argv)
-    import optuna
-    from optuna.trial import TrialState
-
     from config_error import ConfigError
     try:
-        url = "://" in args.storage
-        if not url and not Path(args.storage).is_file():
-            raise ConfigError(f"{args.storage}: no such file (give a sweep's optuna.journal or an RDB URL)")
         if args.top < 1:
             raise ConfigError(f"--top {args.top}: must be >= 1")
-        storage = read_storage(args.storage, url)
-        names = [s.study_name for s in optuna.get_all_study_summaries(storage)]
-        name = args.study if args.study is not None else (names[0] if len(names) == 1 else None)
-        if name not in names:
-            raise ConfigError(f"{args.storage}: " + (f"no study {args.study!r}" if args.study else "several studies")
-                              + f"; it holds {', '.join(names) or 'none'} (give --study)")
-        study = optuna.load_study(study_name=name, storage=storage)
-        if len(study.directions) > 1:
-            raise ConfigError(f"study {name!r} has {len(study.directions)} objectives; this reads single-objective studies")
-        if not study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)):
-            raise ConfigError(f"study {name!r} has no completed trial yet")
+        study = load_study(args.storage, args.study)
     except ConfigError as e:
         print(f"optuna_report: error: {e}", file=sys.stderr)
         return 2

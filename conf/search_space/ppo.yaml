@@ -1,22 +1,11 @@
 # @package _global_
 # PPO's own settings on Env 3's first stage (0 defenders) with the paper's shaping, at the size
-# of the learnability target (>= 0.8 evaluated success within 5000 episodes): what search=ppo
-# (median pruner) and search=ppo_hyperband share; each preset names its whole pruner.
+# of the learnability target (>= 0.8 evaluated success within 5000 episodes; task/ppo.yaml): what
+# search=ppo (median pruner) and search=ppo_hyperband share; each preset names its whole pruner.
 # Change a space with a plain override, e.g. 'agent.lr=tag(log,interval(1e-4,1e-3))'.
 defaults:
+  - /search_space/task: ppo
   - override /hydra/sweeper: optuna
-  - override /curriculum: single
-  - override /agent: ppo
-  - override /reward: shaped
-
-curriculum:
-  stages:
-    train:
-      episodes: 5000
-      env: {defenders: 0}
-eval:
-  every: 500
-  episodes: 64
 
 hydra:
   sweeper:

@@ -1,0 +1,18 @@
+# @package _global_
+# What a search=ppo trial runs, without the search: PPO on Env 3's first stage (0 defenders)
+# with the paper's shaping, 5000 episodes, evaluations every 500 episodes. The search space
+# (../ppo.yaml) and the study that validates its best trial on fresh seeds
+# (experiment/validate_ppo_env3.yaml) both include it, so the two never drift apart.
+defaults:
+  - override /curriculum: single
+  - override /agent: ppo
+  - override /reward: shaped
+
+curriculum:
+  stages:
+    train:
+      episodes: 5000
+      env: {defenders: 0}
+eval:
+  every: 500
+  episodes: 64
