@@ -1,12 +1,14 @@
 """results.tuned: a real search's best trial as a config preset, played by run.py and by the study
 that validates it on fresh seeds."""
+import importlib
 import json
 
 import optuna
+import pytest
 import yaml
 
 from sweeps.study import open_storage
-from tests.cli import FEW_EPOCHS, TINY_SINGLE, run
+from tests.cli import FEW_EPOCHS, ROOT, TINY_SINGLE, run
 
 SEARCH = ["-m", "hydra/sweeper=optuna", "hydra.sweeper.sampler.name=random", "hydra.sweeper.sampler.seed=3",
           "hydra.sweeper.n_trials=3", "agent=ppo", "agent.lr=interval(1e-4,1e-3)", "agent.init_std=choice(0.4,0.8)",
@@ -58,3 +60,42 @@ def test_the_best_trial_becomes_an_agent_option_that_runs_and_validates_against_
         res = run(args, script="-m")
         assert res.returncode == 2 and says in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
     assert (conf / "agent" / "ppo_tuned.yaml").read_text() == written
+
+
+# each validation study, the search it checks, the group its conditions sweep, its presets' bases
+VALIDATIONS = [("validate_ppo_env3", "ppo", "agent", {"ppo_tuned": "ppo", "ppo_tuned_hyperband": "ppo"}),
+               ("validate_shaping_env2", "shaping", "reward", {"progress_tuned": "progress"}),
+               ("validate_stage_lengths_env3", "stage_lengths", "curriculum",
+                {"three_stage_budget_tuned": "three_stage_budget"})]
+
+
+@pytest.mark.parametrize("study,search,group,presets", VALIDATIONS, ids=[v[0] for v in VALIDATIONS])
+def test_each_validation_study_plays_its_searchs_task_on_seeds_the_search_never_ran(study, search, group, presets,
+                                                                                    tmp_path):
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    importlib.import_module("run")  # registers the config schema (stepwise_schema)
+    for name, base in presets.items():  # stand-ins for what results.tuned writes once the search has run
+        (tmp_path / group).mkdir(exist_ok=True)
+        (tmp_path / group / f"{name}.yaml").write_text(f"defaults: [{base}, _self_]\n")
+    plain = lambda node: OmegaConf.to_container(node, resolve=True)  # noqa: E731
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        trial = compose(config_name="config", overrides=[f"search={search}"])
+        head = [f"+experiment={study}", f"hydra.searchpath=[file://{tmp_path}]"]
+        swept = compose(config_name="config", overrides=head, return_hydra_config=True).hydra
+        conditions = swept.sweeper.params[group].split(",")
+        assert swept.sweeper.params.seed == "range(100, 105)" and trial.seed == 0  # the search ran seed 0 only
+        assert set(presets) | set(presets.values()) <= set(conditions) and swept.sweep.dir == f"runs/studies/{study}"
+        for cond in conditions:
+            cfg = compose(config_name="config", overrides=[*head, f"{group}={cond}"])
+            for key in ("env", "agent", "reward", "curriculum", "eval", "sim", "opponent"):
+                if key != group:
+                    mine, theirs = plain(cfg[key]), plain(trial[key])
+                    if study == "validate_shaping_env2" and key == "curriculum":  # the paper's length
+                        assert (mine["stages"]["train"].pop("episodes"), theirs["stages"]["train"].pop("episodes")) \
+                            == (10000, 5000)
+                    assert mine == theirs, (cond, key)
+            if cond in presets:
+                base = compose(config_name="config", overrides=[*head, f"{group}={presets[cond]}"])
+                assert plain(cfg[group]) == plain(base[group])  # the preset lies on its base

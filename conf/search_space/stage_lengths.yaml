@@ -2,19 +2,13 @@
 # The stage-length search without its pruner: what search=stage_lengths (median pruner) and
 # search=stage_lengths_hyperband share. A pruner's options are a dict Hydra merges key by key,
 # so each preset names its whole pruner and neither inherits the other's.
-# How to split a fixed budget (15000 episodes: curriculum=three_stage_budget) between the 0-, 1-
-# and 2-defender stages, and when to promote: each of the first two stages ends at its success
-# threshold or at its cap, and the final stage fills the rest of the budget, so every trial
-# plays 15000 episodes and is judged on the final task's evaluations.
+# How to split a fixed budget (15000 episodes: curriculum=three_stage_budget, task/stage_lengths.yaml)
+# between the 0-, 1- and 2-defender stages, and when to promote: each of the first two stages
+# ends at its success threshold or at its cap, and the final stage fills the rest of the budget,
+# so every trial plays 15000 episodes and is judged on the final task's evaluations.
 defaults:
-  - override /curriculum: three_stage_budget
-  - override /agent: ppo
-  - override /reward: shaped
+  - /search_space/task: stage_lengths
   - override /hydra/sweeper: optuna
-
-eval:
-  every: 500
-  episodes: 32
 
 hydra:
   sweeper:

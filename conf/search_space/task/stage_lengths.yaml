@@ -1,0 +1,13 @@
+# @package _global_
+# What a search=stage_lengths trial runs: PPO, the paper's shaping, the 0 -> 1 -> 2 defender
+# curriculum on a fixed budget of 15000 episodes (curriculum=three_stage_budget), evaluations
+# every 500 on the final task. The search space (../stage_lengths.yaml) and the study that
+# validates its best trial (experiment/validate_stage_lengths_env3.yaml) both include it.
+defaults:
+  - override /curriculum: three_stage_budget
+  - override /agent: ppo
+  - override /reward: shaped
+
+eval:
+  every: 500
+  episodes: 32
