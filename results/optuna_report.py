@@ -8,8 +8,9 @@ study's storage (a sweep's optuna.journal, a published optuna.journal.gz, or an 
 Writes to --out: history.png (optimization history), importances.png (parameter importances,
 fANOVA), parallel.png (parallel coordinates), slices.png (one slice per parameter; the four with
 `optuna.visualization.matplotlib`), trials.csv (every trial's number, state, value, times, params_<key>
-and run directory), and best.md (the --top completed trials by value, with their
-parameters; also printed). The trials.csv is the study's export: `optuna-dashboard` or Optuna's
+and run directory), and best.md (the trials' counts by state, the episodes they trained against all at full
+length: what pruning saved, and the --top completed trials by value with their parameters;
+also printed). The trials.csv is the study's export: `optuna-dashboard` or Optuna's
 CLI read the storage itself. With one study in the storage --study may be left out. A missing
 file, an unknown study (the message lists the storage's) or no completed trial is one error line
 and exit code 2; figures that need more trials than the study has (importances need 2 completed
@@ -117,12 +118,24 @@ def best_table(study, top: int) -> str:
     for t in study.get_trials(deepcopy=False):
         states[t.state.name.lower()] = states.get(t.state.name.lower(), 0) + 1
     text = (f"Study `{study.study_name}` ({study.direction.name.lower()}): "
-            + ", ".join(f"{n} {s}" for s, n in sorted(states.items())) + f"; the best {min(top, len(done))}:\n\n"
-            f"| trial | value | {' | '.join(keys)} |\n|---|---|{'---|' * len(keys)}\n")
+            + ", ".join(f"{n} {s}" for s, n in sorted(states.items())) + ".\n\n"
+            + (f"{compute_line(study)}\n" if compute_line(study) else "")
+            + f"The best {min(top, len(done))}:\n\n| trial | value | {' | '.join(keys)} |\n|---|---|{'---|' * len(keys)}\n")
     for t in done[:top]:
         cells = [f"{t.params[k]:.4g}" if isinstance(t.params.get(k), float) else str(t.params.get(k, "")) for k in keys]
         text += f"| {t.number} | {t.value:.4f} | {' | '.join(cells)} |\n"
     return text
+
+
+def compute_line(study) -> str:
+    """What the study trained, from each trial's last reported step (the episodes at its last
+    evaluation): against every trial at the longest's length, the share a pruner saved."""
+    last = [max(t.intermediate_values) for t in study.get_trials(deepcopy=False) if t.intermediate_values]
+    if not last:
+        return ""
+    spent, full = sum(last), len(last) * max(last)
+    return (f"Trained {spent} episodes by the trials' last evaluations, {spent / full:.0%} of {len(last)} trials "
+            f"at the longest's {max(last)}: pruning saved {1 - spent / full:.0%}.\n")
 
 
 def main(argv=None) -> int:

@@ -500,6 +500,22 @@ def test_the_optuna_report_draws_optunas_figures_and_lists_the_best_trials_from_
     assert [float(r["value"]) for r in got] == [t.value for t in study.trials] and "params_a" in got[0]
     for name in ("history", "importances", "parallel", "slices"):
         assert (out / f"{name}.png").stat().st_size > 5000, name
+    # what pruning saved: two trials evaluated to 400 episodes, two pruned at their 200-episode evaluation
+    pruned = optuna.create_study(study_name="pruned", storage=open_storage(str(tmp_path / "pruned.journal")))
+
+    def evaluated(trial):
+        for step in (100, 200, 300, 400):
+            trial.report(1.0, step)
+            if step == 200 and trial.number % 2:
+                raise optuna.TrialPruned()
+        return 1.0
+    pruned.optimize(evaluated, n_trials=4)
+    res = run(["results.optuna_report", str(tmp_path / "pruned.journal"), "--out", str(tmp_path / "r2")], script="-m")
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "2 complete, 2 pruned." in res.stdout
+    assert "Trained 1200 episodes by the trials' last evaluations, 75% of 4 trials at the longest's 400: " \
+        "pruning saved 25%." in res.stdout
+    assert "Trained" not in table  # the first study reported no evaluations
     for bad, needle in (([str(tmp_path / "none.journal")], "no such file"),
                         ([str(sweep / "optuna.journal"), "--study", "other"], "no study 'other'; it holds demo"),
                         ([str(sweep / "optuna.journal"), "--top", "0"], "--top 0: must be >= 1")):
