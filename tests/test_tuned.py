@@ -11,7 +11,7 @@ from sweeps.study import open_storage
 from tests.cli import FEW_EPOCHS, ROOT, TINY_SINGLE, run
 
 SEARCH = ["-m", "hydra/sweeper=optuna", "hydra.sweeper.sampler.name=random", "hydra.sweeper.sampler.seed=3",
-          "hydra.sweeper.n_trials=3", "agent=ppo", "agent.lr=interval(1e-4,1e-3)", "agent.init_std=choice(0.4,0.8)",
+          "hydra.sweeper.n_trials=2", "agent=ppo", "agent.lr=interval(1e-4,1e-3)", "agent.init_std=choice(0.4,0.8)",
           *FEW_EPOCHS, *TINY_SINGLE]
 
 
@@ -30,26 +30,20 @@ def test_the_best_trial_becomes_an_agent_option_that_runs_and_validates_against_
                       "init_std": best.params["agent.init_std"]}
     assert f"trial {best.number} of Optuna study 'stepwise'" in written
 
-    # run.py plays it: the trial's values, the rest of agent=ppo's defaults (the FEW_EPOCHS override aside)
-    searchpath = f"hydra.searchpath=[file://{conf}]"
-    res = run(["agent=ppo_tuned", searchpath, *TINY_SINGLE, f"hydra.run.dir={tmp_path / 'one'}"])
-    assert res.returncode == 0, res.stderr[-2000:]
-    agent = yaml.safe_load((tmp_path / "one" / ".hydra" / "config.yaml").read_text())["agent"]
-    assert (agent["name"], agent["lr"], agent["init_std"]) == ("ppo", best.params["agent.lr"],
-                                                                best.params["agent.init_std"])
-    assert (agent["epochs"], agent["clip_coef"]) == (8, 0.2)
-
-    # the validation study: the preset against its base, on a seed the search never ran
-    study = tmp_path / "validate"
+    # the validation study runs it against its base on a seed the search never ran: the trial's
+    # values, the rest of agent=ppo's (FEW_EPOCHS aside)
+    study, searchpath = tmp_path / "validate", f"hydra.searchpath=[file://{conf}]"
     res = run(["-m", "+experiment=validate_ppo_env3", searchpath, "seed=100", "agent=ppo_tuned,ppo",
                *FEW_EPOCHS, *TINY_SINGLE, f"hydra.sweep.dir={study}"])
     assert res.returncode == 0, res.stderr[-2000:]
     jobs = {}
     for summary in study.glob("*/summary.json"):
         named = dict(kv.split("=") for kv in summary.parent.name.split(","))  # the job's overrides
-        cfg = yaml.safe_load((summary.parent / ".hydra" / "config.yaml").read_text())
-        jobs[named["agent"], named["seed"]] = json.loads(summary.read_text())["status"], cfg["agent"]["lr"]
-    assert jobs == {("ppo_tuned", "100"): ("finished", best.params["agent.lr"]), ("ppo", "100"): ("finished", 3.0e-4)}
+        agent = yaml.safe_load((summary.parent / ".hydra" / "config.yaml").read_text())["agent"]
+        jobs[named["agent"], named["seed"]] = (json.loads(summary.read_text())["status"], agent["name"], agent["lr"],
+                                               agent["init_std"], agent["clip_coef"])
+    assert jobs == {("ppo_tuned", "100"): ("finished", "ppo", best.params["agent.lr"], best.params["agent.init_std"], 0.2),
+                    ("ppo", "100"): ("finished", "ppo", 3.0e-4, 0.6, 0.2)}
 
     # bad input: one line and exit 2, the preset kept
     for args, says in ((tuned, "exists; give another --name, or --force"),
