@@ -432,6 +432,24 @@ def test_stage_lengths_trials_each_play_the_whole_budget_whatever_their_caps_and
     assert len({tuple(s) for s in splits}) > 1, splits  # the caps differ between trials
 
 
+def test_a_stage_length_trial_over_the_budget_or_with_a_threshold_outside_0_1_fails_with_its_reason_unrun(tmp_path):
+    res = run(["-m", "search=stage_lengths", "hydra.sweeper.sampler.name=grid", "hydra.sweeper.n_trials=4",
+               "curriculum.stages.no_defenders.max_episodes=6000", "curriculum.stages.no_defenders.threshold=0.5",
+               "curriculum.stages.one_defender.max_episodes=choice(500,9000)",
+               "curriculum.stages.one_defender.threshold=choice(0.5,1.5)", "curriculum.episodes_scale=0.002",
+               "env.time_limit=0.25", "sim.num_envs=4", "eval.every=0", "progress=false",
+               f"hydra.sweep.dir={tmp_path}"])
+    assert res.returncode == 0, res.stderr[-2000:]  # the sweep goes on past failed trials
+    done = {(t.params["curriculum.stages.one_defender.max_episodes"], t.params["curriculum.stages.one_defender.threshold"]):
+            t for t in trials(tmp_path / "optuna.journal", "stage_lengths")}
+    assert done[500, 0.5].state == TrialState.COMPLETE
+    assert "total_episodes=30: the stages before it may take 30 episodes" in done[9000, 0.5].user_attrs["fail_reason"]
+    assert "one_defender.threshold=1.5: must be in [0, 1]" in done[500, 1.5].user_attrs["fail_reason"]
+    assert done[9000, 1.5].state == TrialState.FAIL
+    for t in done.values():  # a rejected trial trains nothing
+        assert (tmp_path / f"trial_{t.number}" / "metrics.csv").exists() == (t.state == TrialState.COMPLETE), t.number
+
+
 def test_the_hyperband_preset_prunes_trials_whose_evaluations_trail_at_its_rungs(tmp_path):
     """search=stage_lengths_hyperband's pruner, as the sweeper builds it from the preset, on a real
     Optuna study told evaluations every 500 episodes, as trials report them (sweeps/trial_link.py)."""
