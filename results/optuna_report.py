@@ -117,9 +117,10 @@ def best_table(study, top: int) -> str:
     states = {}
     for t in study.get_trials(deepcopy=False):
         states[t.state.name.lower()] = states.get(t.state.name.lower(), 0) + 1
+    spent = compute_line(study)
     text = (f"Study `{study.study_name}` ({study.direction.name.lower()}): "
             + ", ".join(f"{n} {s}" for s, n in sorted(states.items())) + ".\n\n"
-            + (f"{compute_line(study)}\n" if compute_line(study) else "")
+            + (f"{spent}\n" if spent else "")
             + f"The best {min(top, len(done))}:\n\n| trial | value | {' | '.join(keys)} |\n|---|---|{'---|' * len(keys)}\n")
     for t in done[:top]:
         cells = [f"{t.params[k]:.4g}" if isinstance(t.params.get(k), float) else str(t.params.get(k, "")) for k in keys]

@@ -76,13 +76,13 @@ def write(args) -> Path:
     options = sorted({p.stem for d in (ROOT / "conf", conf) for p in (d / args.group).glob("*.yaml")})
     if args.base not in options:
         raise ConfigError(f"--base {args.base}: no {args.group} option of that name; allowed {', '.join(options)}")
+    if args.name == args.base:
+        raise ConfigError(f"--name {args.name} is the base option itself; give the preset a name of its own")
     storage = storage_of(args.source)
     study = load_study(storage, args.study)
     trial = chosen_trial(study, args.trial)
     values = nested(trial.params, args.group)
     out = conf / args.group / f"{args.name}.yaml"
-    if args.name == args.base:
-        raise ConfigError(f"--name {args.name} is the base option itself; give the preset a name of its own")
     if out.exists() and not args.force:
         raise ConfigError(f"{out} exists; give another --name, or --force to replace it")
     done = sum(t.state.name == "COMPLETE" for t in study.get_trials(deepcopy=False))
