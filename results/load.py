@@ -154,6 +154,25 @@ def with_defaults(config) -> dict:
     return out
 
 
+def chosen_presets(path: Path, flat: Dict[str, str]) -> Dict[str, str]:
+    """A named group's option as the job chose it (`agent=ppo_tuned` in .hydra/overrides.yaml)
+    where that is not the option's `name`: a preset extending another (results.tuned writes
+    them) keeps its base's name, and is read by its own."""
+    import yaml
+    from curriculum.run_dir import CONFIG_BYTES, RunDirError, inside
+    try:
+        items = yaml.safe_load(inside(path / ".hydra" / "overrides.yaml", path, "compare", CONFIG_BYTES).read_text())
+    except (RunDirError, yaml.YAMLError, UnicodeDecodeError):
+        return {}  # none (a run made without Hydra's multirun) or unreadable: the config's names stand
+    out = {}
+    for item in items if isinstance(items, list) else []:
+        key, sep, option = str(item).partition("=")
+        key = key.lstrip("+")
+        if sep and key in NAMED_GROUPS and option != flat.get(f"{key}.name"):
+            out[f"{key}.name"] = option
+    return out
+
+
 def load_run(path: Path) -> Run:
     from curriculum.experiment import load_yaml
     from curriculum.run_dir import CONFIG_BYTES, RunDirError, inside
@@ -175,6 +194,7 @@ def load_run(path: Path) -> Run:
         i = complete.index(False)
         raise CompareError(f"{path}/eval.csv line {i + 2} is not a complete evaluation row: {evals[i]}")
     flat = {k: v for k, v in flatten(config).items() if not k.startswith(NOT_CONDITION)}
+    flat.update(chosen_presets(path, flat))
     trial = _read_json(path / "trial.json", {}).get("number")
     return Run(path=path, config=config, flat=flat, status=summary["status"] if summary else "unfinished",
                summary=summary, evals=evals, stages=stages,

@@ -1,5 +1,6 @@
 """results.tuned: a real search's best trial as a config preset, played by run.py and by the study
 that validates it on fresh seeds."""
+import csv
 import importlib
 import json
 
@@ -44,6 +45,11 @@ def test_the_best_trial_becomes_an_agent_option_that_runs_and_validates_against_
                                                agent["init_std"], agent["clip_coef"])
     assert jobs == {("ppo_tuned", "100"): ("finished", "ppo", best.params["agent.lr"], best.params["agent.init_std"], 0.2),
                     ("ppo", "100"): ("finished", "ppo", 3.0e-4, 0.6, 0.2)}
+    # compare.py reads the conditions by the presets chosen (both agents are named ppo inside)
+    res = run([str(study), "--baseline", "agent=ppo", "--no-plots", "--out", str(tmp_path / "cmp")], script="compare.py")
+    assert res.returncode == 0, res.stderr[-2000:]
+    with open(tmp_path / "cmp" / "results.csv") as f:
+        assert sorted(r["condition"] for r in csv.DictReader(f)) == ["agent=ppo", "agent=ppo_tuned"]
 
     # bad input: one line and exit 2, the preset kept
     for args, says in ((tuned, "exists; give another --name, or --force"),
