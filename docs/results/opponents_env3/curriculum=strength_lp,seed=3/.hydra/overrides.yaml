@@ -1,0 +1,5 @@
+- seed=3
+- curriculum=strength_lp
+- +experiment=opponents_env3
+- sim.nthread=1
+- progress=False
