@@ -122,6 +122,14 @@ def test_a_diverging_trial_is_failed_with_its_reason_and_the_sweep_goes_on(tmp_p
     assert json.loads((tmp_path / "trial_1" / "summary.json").read_text())["status"] == "failed"
 
 
+def pg_url() -> str:
+    """The CI's PostgreSQL: .ci/run sets STEPWISE_PG_URL after starting one (.ci/postgres.sh); else the test skips."""
+    url = os.environ.get("STEPWISE_PG_URL")
+    if not url:
+        pytest.skip("STEPWISE_PG_URL is not set (.ci/postgres.sh starts a local PostgreSQL)")
+    return url
+
+
 def two_sweepers(storage: str, study: str, tmp_path):
     """Two sweeper processes started together on one storage and study; their trials."""
     procs = [start([*SWEEP, "hydra.sweeper.n_trials=4", f"hydra.sweeper.study_name={study}",
@@ -137,10 +145,8 @@ def two_sweepers(storage: str, study: str, tmp_path):
 def test_two_sweepers_on_one_storage_share_the_study_without_duplicates(backend, tmp_path):
     if backend == "journal":
         storage = str(tmp_path / "shared.journal")
-    else:  # .ci/run sets STEPWISE_PG_URL after starting a local PostgreSQL (.ci/postgres.sh)
-        storage = os.environ.get("STEPWISE_PG_URL")
-        if not storage:
-            pytest.skip("STEPWISE_PG_URL is not set (.ci/postgres.sh starts a local PostgreSQL)")
+    else:
+        storage = pg_url()
     done = two_sweepers(storage, f"shared_{tmp_path.name}", tmp_path)
     numbers = [t.number for t in done]
     assert sorted(numbers) == [0, 1, 2, 3]  # counting and asking hold one lock on this machine: no overshoot
@@ -153,9 +159,7 @@ def test_two_sweepers_on_one_storage_share_the_study_without_duplicates(backend,
 def pg_schema(name: str):
     """An engine on the CI's PostgreSQL and a URL whose tables go to a fresh schema `name`:
     for Optuna, a new database."""
-    url = os.environ.get("STEPWISE_PG_URL")
-    if not url:
-        pytest.skip("STEPWISE_PG_URL is not set (.ci/postgres.sh starts a local PostgreSQL)")
+    url = pg_url()
     engine = sqlalchemy.create_engine(url)
     with engine.begin() as c:
         c.execute(sqlalchemy.text(f"DROP SCHEMA IF EXISTS {name} CASCADE"))
