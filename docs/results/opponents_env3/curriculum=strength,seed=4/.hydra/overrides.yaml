@@ -1,0 +1,5 @@
+- seed=4
+- curriculum=strength
+- +experiment=opponents_env3
+- sim.nthread=1
+- progress=False
