@@ -7,7 +7,11 @@ picked for this CPU, and its SHA-256 (first 16 hex digits):
   fixed start, the final physics state of every environment;
 - `episode/<scenario>`: the same rollout's observations and events (envs/: layout, touches, goals);
 - `torch/<agent>`: each agent's networks built from a fixed seed, one forward pass on fixed
-  inputs and one backward pass of a fixed loss: outputs and gradients.
+  inputs and one backward pass of a fixed loss: outputs and gradients;
+- `learning/<agent>`: each agent acting on fixed observations and rewards until it has updated
+  (its own losses, advantages and optimizer: torch and numpy), the weights and update stats
+  after. The forward and backward pass alone missed a difference that parts the rows after the
+  first update (a CPU emulator whose square roots and exp/log round differently).
 
 Two machines (or library versions) that agree on `physics` but not on `torch` make the same
 environments and different learners: the rows part where the first update lands. Agreement on
@@ -83,6 +87,45 @@ def networks(name: str, nudge: bool = False) -> str:
     return _digest(*arrays)
 
 
+# small rollouts, so a few updates happen in LEARN_STEPS steps of ENVS environments
+LEARN_CONFIG = {"ppo": {"rollout_steps": 32, "minibatches": 2}, "reinforce": {"episodes_per_update": 4}}
+LEARN_STEPS, EPISODE = 64, 16
+
+
+def learning(name: str, nudge: bool = False) -> str:
+    """Digest of agent `name` learning: it acts on fixed random observations for LEARN_STEPS
+    steps of 4 environments (episodes of EPISODE steps, alternately ended by the task and by the
+    time limit), rewarded by a fixed function of its actions; then its weights and every
+    update's stats. `nudge` moves one weight by one ulp first (tests)."""
+    import torch
+
+    from agents import make_agent
+    from agents.base import Transition
+    from envs import layout
+    spec, envs = layout.spec(2, True), 4
+    agent = make_agent({"name": name, **LEARN_CONFIG.get(name, {})}, spec.dim, envs, seed=7, obs_spec=spec)
+    if nudge:
+        with torch.no_grad():
+            first = next(iter(agent.parameters()))
+            first.view(-1)[0] = torch.nextafter(first.view(-1)[0], torch.tensor(float("inf")))
+    agent.start_stage(envs, EPISODE, False)
+    rng = np.random.default_rng(5)
+    stats = []
+    for t in range(LEARN_STEPS):
+        obs = rng.normal(size=(envs, 2, spec.dim)).astype(np.float32)
+        actions = agent.act(obs)
+        reward = (actions[:, 0, 0] - 0.3 * actions[:, 1, 1] + rng.normal(size=envs)).astype(np.float32)
+        end = np.full(envs, (t + 1) % EPISODE == 0)
+        by_task = (t // EPISODE) % 2 == 0
+        out = agent.step(Transition(obs, actions, reward, end & by_task, end & (not by_task),
+                                    rng.normal(size=(envs, 2, spec.dim)).astype(np.float32)))
+        if out:
+            stats.append(np.array([v for _, v in sorted(out.items())], dtype=np.float64))
+    if not stats:  # the weights alone would hide the update path: a new agent needs LEARN_CONFIG
+        raise RuntimeError(f"fingerprint: agent {name} did not update in {LEARN_STEPS} steps")
+    return _digest(*[p.detach().numpy() for p in agent.parameters()], *stats)
+
+
 def fingerprint(nthread: int = 1) -> Dict[str, str]:
     from agents import AGENTS
     out = {}
@@ -91,4 +134,5 @@ def fingerprint(nthread: int = 1) -> Dict[str, str]:
             out[f"{part}/{scenario}"] = value
     for name in sorted(AGENTS):
         out[f"torch/{name}"] = networks(name)
+        out[f"learning/{name}"] = learning(name)
     return out

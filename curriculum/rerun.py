@@ -14,9 +14,10 @@ or the first row that differs and which fingerprint does (MuJoCo, torch, or neit
 """
 from __future__ import annotations
 
+import shlex
 import time
 from pathlib import Path
-from typing import List, Tuple
+from typing import List, Optional, Tuple
 
 import yaml
 from omegaconf import OmegaConf
@@ -72,7 +73,8 @@ def prepare(cfg: ExperimentConfig, out: Path, source: str, overrides: List[str])
 
 
 UNCOMPARED = ("wall_seconds",)  # the only column that depends on the machine's speed
-COMPONENT = {"physics": "MuJoCo", "episode": "the scenarios' observations and events", "torch": "torch"}
+COMPONENT = {"physics": "MuJoCo", "episode": "the scenarios' observations and events", "torch": "torch",
+             "learning": "the learners' updates (torch and numpy)"}
 
 
 def components(parts: List[str]) -> str:
@@ -99,7 +101,21 @@ def before(source: Path, here: dict) -> List[str]:
     diffs = provenance.differences(sittings[-1], here)
     lines.append("rerun: same code, libraries, instruction sets and threads as the source: its rows should "
                  "match row for row" if not diffs else "rerun: differs from the source in: " + "; ".join(diffs))
+    command = environment_command(sittings[-1], here, source)
+    if command:
+        lines.append(f"rerun: the source ran under other kernel settings; under the same: {command}")
     return lines
+
+
+def environment_command(source: dict, here: dict, where: Path) -> Optional[str]:
+    """The command that reruns under the source sitting's kernel environment (MKL_CBWR, which
+    pins MKL's code path, and the like: provenance.KERNEL_ENV), when this process's differs."""
+    theirs, mine = source.get("environment") or {}, here.get("environment") or {}
+    if theirs == mine:
+        return None
+    changes = [f"-u {k}" for k in sorted(mine) if k not in theirs] + \
+        [f"{k}={shlex.quote(v)}" for k, v in sorted(theirs.items()) if mine.get(k) != v]
+    return f"env {' '.join(changes)} python run.py rerun={shlex.quote(str(Path(where).resolve()))}"
 
 
 def worktree_command(commit: str, source: Path) -> str:
@@ -127,6 +143,9 @@ def after(source: Path, out: Path) -> List[str]:
     if parts:
         lines.append(f"rerun: the fingerprints differ in {', '.join(parts)}: {components(parts)} computes "
                      "differently on this machine or library set")
+        command = environment_command(src, here, source)
+        if command:
+            lines.append(f"rerun: the source ran under other kernel settings; under the same: {command}")
     elif (src.get("code") or {}).get("commit") != (here.get("code") or {}).get("commit") or \
             (src.get("code") or {}).get("diff") != (here.get("code") or {}).get("diff"):
         lines.append("rerun: the fingerprints agree, so the code is what differs")

@@ -66,8 +66,10 @@ def main(argv=None) -> int:
         print("fingerprint: that sitting records none, so nothing to compare it with")
         return 0
     if not parts:
-        print(f"fingerprint: all {len(source.get('fingerprint') or {})} entries equal: this machine computes what "
-              "the run's did (on its code, a rerun matches row for row)")
+        unrecorded = sorted(set(here["fingerprint"]) - set(source["fingerprint"]))
+        print(f"fingerprint: all {len(set(here['fingerprint']) & set(source['fingerprint']))} entries equal: this "
+              "machine computes what the run's did (on its code, a rerun matches row for row)"
+              + (f"; the run's sitting predates {', '.join(unrecorded)}" if unrecorded else ""))
         return 0
     print(f"fingerprint: differs in {', '.join(parts)}: {components(parts)} computes differently here")
     return 1

@@ -35,7 +35,7 @@ def test_a_run_records_its_commit_libraries_machine_and_fingerprint(tiny):
     assert "avx2" in entry["cpu"]["flags"] or entry["cpu"]["machine"] != "x86_64"
     assert entry["threads"] == {"torch": 1, "torch_interop": torch.get_num_interop_threads(), "mujoco": 2}
     assert sorted(entry["fingerprint"]) == sorted(["physics/2v0", "episode/2v0", "physics/2v2", "episode/2v2",
-                                                   "torch/ppo", "torch/reinforce"])
+                                                   "torch/ppo", "torch/reinforce", "learning/ppo", "learning/reinforce"])
     summary = json.loads((tiny / "summary.json").read_text())["provenance"]
     assert summary["code"] == {k: v for k, v in entry["code"].items() if k != "diff"}
     assert summary["fingerprint"] == entry["fingerprint"]
@@ -80,10 +80,20 @@ def test_the_fingerprint_is_equal_in_two_processes_and_across_mujoco_threads_and
     assert lines[1].startswith(f"against {src}'s last sitting (")
 
 
-def test_the_fingerprint_of_a_run_made_here_is_all_equal_and_bad_input_is_one_line(tiny, capsys):
+def test_the_fingerprint_of_a_run_made_here_is_all_equal_and_bad_input_is_one_line(tiny, capsys, tmp_path):
     from results.fingerprint import main
     assert main([str(tiny)]) == 0
-    assert capsys.readouterr().out.splitlines()[-1].startswith("fingerprint: all 6 entries equal")
+    assert capsys.readouterr().out.splitlines()[-1].startswith("fingerprint: all 8 entries equal")
+    old = tmp_path / "old"  # made before the learning entries: the six it records are compared
+    shutil.copytree(tiny, old)
+    record = json.loads((old / "provenance.json").read_text())
+    for name in ("learning/ppo", "learning/reinforce"):
+        del record["sittings"][-1]["fingerprint"][name]
+    (old / "provenance.json").write_text(json.dumps(record))
+    assert main([str(old)]) == 0
+    last = capsys.readouterr().out.splitlines()[-1]
+    assert last.startswith("fingerprint: all 6 entries equal")
+    assert last.endswith("; the run's sitting predates learning/ppo, learning/reinforce")
     assert main([str(tiny / "missing")]) == 2
     assert capsys.readouterr().err == f"fingerprint: error: {tiny / 'missing'}: no such run directory\n"
     assert main([str(tiny), "--threads", "0"]) == 2
@@ -98,6 +108,8 @@ def test_the_fingerprint_sees_one_ulp_in_the_physics_or_in_a_weight():
     assert nudged["physics"] != base["physics"] and nudged["episode"] != base["episode"]
     assert f.networks("ppo") == f.networks("ppo") != f.networks("ppo", nudge=True)
     assert f.networks("reinforce") != f.networks("reinforce", nudge=True)
+    assert f.learning("ppo") == f.learning("ppo") != f.learning("ppo", nudge=True)
+    assert f.learning("reinforce") != f.learning("reinforce", nudge=True)
 
 
 def test_rerun_says_what_differs_before_it_starts_and_that_the_rows_match(tiny, tmp_path):
@@ -108,12 +120,16 @@ def test_rerun_says_what_differs_before_it_starts_and_that_the_rows_match(tiny, 
     here = set(record["sittings"][-1]["cpu"]["flags"])  # made on this machine: add two it lacks
     lacking = sorted({"avx512f", "amx_tile", "amx_bf16", "avx512_fp16", "avx10_2"} - here)[:2]
     record["sittings"][-1]["cpu"]["flags"] += lacking
+    record["sittings"][-1]["environment"]["MKL_CBWR"] = "COMPATIBLE,STRICT"  # as if made under MKL's pinned path
     (src / "provenance.json").write_text(json.dumps(record))
     res = run([f"rerun={src}", f"hydra.run.dir={tmp_path / 'again'}"])
     assert res.returncode == 0, res.stderr[-2000:]
     lines = [line for line in res.stderr.splitlines() if line.startswith("rerun:")]
     assert "commit 000000000000 ->" in lines[0] and f"this machine lacks {', '.join(lacking)}" in lines[0]
-    assert lines[1:] == ["rerun: its 8 rows match the source's row for row (21 columns each)"]
+    assert "kernel environment" in lines[0]
+    assert lines[1] == ("rerun: the source ran under other kernel settings; under the same: "
+                        f"env MKL_CBWR=COMPATIBLE,STRICT python run.py rerun={src.resolve()}")
+    assert lines[2:] == ["rerun: its 8 rows match the source's row for row (21 columns each)"]
 
 
 def test_rerun_names_the_first_differing_row_and_the_fingerprint_that_differs(tiny, tmp_path):
@@ -134,3 +150,28 @@ def test_rerun_names_the_first_differing_row_and_the_fingerprint_that_differs(ti
     assert lines[1].endswith("1 of 8 rows differ")
     assert lines[2] == ("rerun: the fingerprints differ in torch/ppo: torch computes differently on this machine "
                         "or library set")
+
+
+def test_rerun_whose_torch_differs_under_other_kernel_settings_gives_the_command_with_them(tiny, tmp_path):
+    from curriculum.rerun import after, environment_command
+    src, out = tmp_path / "source", tmp_path / "again"
+    shutil.copytree(tiny, src)
+    shutil.copytree(tiny, out)
+    text = (src / "metrics.csv").read_text().splitlines()
+    header, row = text[0].split(","), text[1].split(",")
+    row[header.index("length")] = "999"
+    (src / "metrics.csv").write_text("\n".join(text[:1] + [",".join(row)] + text[2:]) + "\n")
+    record = json.loads((src / "provenance.json").read_text())
+    record["sittings"][-1]["fingerprint"]["torch/reinforce"] = "0" * 16
+    record["sittings"][-1]["environment"] = {"MKL_CBWR": "COMPATIBLE", "MUJOCO_GL": "disable"}
+    (src / "provenance.json").write_text(json.dumps(record))
+    mine = json.loads((out / "provenance.json").read_text())
+    mine["sittings"][-1]["environment"] = {"MUJOCO_GL": "egl", "OMP_NUM_THREADS": "1"}
+    (out / "provenance.json").write_text(json.dumps(mine))
+    lines = after(src, out)
+    assert lines[0].startswith("rerun: row 1 (episode 1) is the first that differs (length 999 in the source")
+    assert lines[1].startswith("rerun: the fingerprints differ in torch/reinforce: torch computes")
+    assert lines[2] == ("rerun: the source ran under other kernel settings; under the same: "
+                        f"env -u OMP_NUM_THREADS MKL_CBWR=COMPATIBLE MUJOCO_GL=disable python run.py rerun={src.resolve()}")
+    same = {"environment": {"MKL_CBWR": "COMPATIBLE"}}
+    assert environment_command(same, same, src) is None
