@@ -146,6 +146,9 @@ def after(source: Path, out: Path) -> List[str]:
         command = environment_command(src, here, source)
         if command:
             lines.append(f"rerun: the source ran under other kernel settings; under the same: {command}")
+    elif unrecorded := sorted(set(here.get("fingerprint") or {}) - set(src.get("fingerprint") or {})):
+        lines.append(f"rerun: the fingerprint entries the source records agree, but it predates "
+                     f"{', '.join(unrecorded)}: the code, or what those would see, differs")
     elif (src.get("code") or {}).get("commit") != (here.get("code") or {}).get("commit") or \
             (src.get("code") or {}).get("diff") != (here.get("code") or {}).get("diff"):
         lines.append("rerun: the fingerprints agree, so the code is what differs")

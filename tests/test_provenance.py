@@ -175,3 +175,10 @@ def test_rerun_whose_torch_differs_under_other_kernel_settings_gives_the_command
                         f"env -u OMP_NUM_THREADS MKL_CBWR=COMPATIBLE MUJOCO_GL=disable python run.py rerun={src.resolve()}")
     same = {"environment": {"MKL_CBWR": "COMPATIBLE"}}
     assert environment_command(same, same, src) is None
+    # a source made before the learning entries, agreeing on the rest: not blamed on the code alone
+    record["sittings"][-1]["fingerprint"] = {k: v for k, v in mine["sittings"][-1]["fingerprint"].items()
+                                             if not k.startswith("learning/")}
+    record["sittings"][-1]["environment"] = mine["sittings"][-1]["environment"]
+    (src / "provenance.json").write_text(json.dumps(record))
+    assert after(src, out)[1] == ("rerun: the fingerprint entries the source records agree, but it predates "
+                                  "learning/ppo, learning/reinforce: the code, or what those would see, differs")
