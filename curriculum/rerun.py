@@ -124,6 +124,11 @@ def worktree_command(commit: str, source: Path) -> str:
             f".venv/bin/python run.py rerun={Path(source).resolve()}")
 
 
+def _code_differs(source: dict, here: dict) -> bool:
+    a, b = source.get("code") or {}, here.get("code") or {}
+    return a.get("commit") != b.get("commit") or a.get("diff") != b.get("diff")
+
+
 def after(source: Path, out: Path) -> List[str]:
     """Whether the rerun's metrics rows match the source's (as far as both go), and if not, why."""
     mine, theirs = read_rows(out / "metrics.csv"), read_rows(source / "metrics.csv")
@@ -148,9 +153,9 @@ def after(source: Path, out: Path) -> List[str]:
             lines.append(f"rerun: the source ran under other kernel settings; under the same: {command}")
     elif unrecorded := sorted(set(here.get("fingerprint") or {}) - set(src.get("fingerprint") or {})):
         lines.append(f"rerun: the fingerprint entries the source records agree, but it predates "
-                     f"{', '.join(unrecorded)}: the code, or what those would see, differs")
-    elif (src.get("code") or {}).get("commit") != (here.get("code") or {}).get("commit") or \
-            (src.get("code") or {}).get("diff") != (here.get("code") or {}).get("diff"):
+                     f"{', '.join(unrecorded)}: " + ("the code, or " if _code_differs(src, here) else "")
+                     + "what those would see, differs")
+    elif _code_differs(src, here):
         lines.append("rerun: the fingerprints agree, so the code is what differs")
     else:
         lines.append("rerun: code, libraries and fingerprints agree; what differs is not recorded (threads: "

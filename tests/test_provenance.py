@@ -179,6 +179,7 @@ def test_rerun_whose_torch_differs_under_other_kernel_settings_gives_the_command
     record["sittings"][-1]["fingerprint"] = {k: v for k, v in mine["sittings"][-1]["fingerprint"].items()
                                              if not k.startswith("learning/")}
     record["sittings"][-1]["environment"] = mine["sittings"][-1]["environment"]
+    record["sittings"][-1]["code"]["commit"] = "0" * 40
     (src / "provenance.json").write_text(json.dumps(record))
     assert after(src, out)[1] == ("rerun: the fingerprint entries the source records agree, but it predates "
                                   "learning/ppo, learning/reinforce: the code, or what those would see, differs")
