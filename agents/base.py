@@ -214,6 +214,13 @@ def make_agent(raw: Dict[str, Any], obs_dim: int, num_envs: int, num_attackers: 
     return cls(cfg, obs_dim, num_envs, num_attackers, act_dim, seed, obs_spec=obs_spec)
 
 
+def fused_kernel(cfg) -> dict:
+    """An optimizer's keyword for the agent's `fused` option. torch's fused Adam and SGD compute
+    their square roots exactly rounded; the unfused ones take them from MKL's vector math, which
+    depends on approximate instructions that differ between CPUs (docs/reference/run.md)."""
+    return {"fused": True} if cfg.fused else {}
+
+
 def positive(cfg, *keys) -> None:
     for key in keys:
         if not getattr(cfg, key) > 0:

@@ -24,7 +24,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from agents.base import OBS_NORMS, Agent, Transition, one_of, positive, register, without_moments
+from agents.base import OBS_NORMS, Agent, Transition, fused_kernel, one_of, positive, register, without_moments
 from agents.networks import ACTIVATIONS, ObsNorm, PerAttacker, RunningNorm, mlp, per_attacker
 from config_error import ConfigError
 
@@ -65,6 +65,7 @@ class PPOConfig:
     squash: str = "tanh"
     bootstrap_truncated: bool = True
     bf16: bool = False
+    fused: bool = False  # Adam's fused kernel: exactly rounded square roots (docs/reference/agent.md)
 
 
 @register("ppo", PPOConfig)
@@ -113,7 +114,8 @@ class PPO(Agent):
         return [*self.actor.parameters(), *self.critic.parameters(), self.log_std]
 
     def _new_optimizer(self) -> None:
-        self.opt = torch.optim.Adam(self.parameters(), lr=self.cfg.lr, eps=1e-5)  # CleanRL's eps
+        self.opt = torch.optim.Adam(self.parameters(), lr=self.cfg.lr, eps=1e-5,  # CleanRL's eps
+                                    **fused_kernel(self.cfg))
 
     def start_stage(self, num_envs: int, max_steps: int, reset_optimizer: bool) -> None:
         """The partial rollout of the last stage is dropped: its episodes were cut."""

@@ -17,7 +17,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from agents.base import OBS_NORMS, Agent, Transition, one_of, positive, register, without_moments
+from agents.base import OBS_NORMS, Agent, Transition, fused_kernel, one_of, positive, register, without_moments
 from agents.networks import ACTIVATIONS, ObsNorm, PerAttacker, mlp, per_attacker
 from config_error import ConfigError
 
@@ -51,6 +51,7 @@ class ReinforceConfig:
     episodes_per_update: int = 16  # 4 collapsed on Env 1 (README, Fig. 5 at full budget)
     max_grad_norm: float = 10.0
     bf16: bool = False
+    fused: bool = False  # Adam's and SGD's fused kernels (no RMSprop): docs/reference/agent.md
 
 
 def log_probs(u: torch.Tensor, mean: torch.Tensor, std: torch.Tensor):
@@ -78,6 +79,10 @@ class Reinforce(Agent):
         one_of(cfg, "policy_optimizer", OPTIMIZERS)
         one_of(cfg, "value_optimizer", OPTIMIZERS)
         one_of(cfg, "off_policy", OFF_POLICY)
+        if cfg.fused and "rmsprop" in (cfg.policy_optimizer, cfg.value_optimizer):
+            raise ConfigError("agent.fused=true: torch has no fused RMSprop (agent.policy_optimizer="
+                              f"{cfg.policy_optimizer}, agent.value_optimizer={cfg.value_optimizer}); "
+                              "use adam or sgd for both")
         if not 0.0 <= cfg.gamma <= 1.0:
             raise ConfigError(f"agent.gamma={cfg.gamma}: must be in [0, 1]")
         positive(cfg, "policy_lr", "value_lr", "init_std", "episodes_per_update", "max_grad_norm")
@@ -103,8 +108,10 @@ class Reinforce(Agent):
 
     def reset_optimizers(self) -> None:
         policy_params = list(self.policy_net.parameters()) + ([self.log_std] if self.cfg.learn_std else [])
-        self.policy_opt = OPTIMIZERS[self.cfg.policy_optimizer](policy_params, lr=self.cfg.policy_lr)
-        self.value_opt = OPTIMIZERS[self.cfg.value_optimizer](self.value_net.parameters(), lr=self.cfg.value_lr)
+        self.policy_opt = OPTIMIZERS[self.cfg.policy_optimizer](policy_params, lr=self.cfg.policy_lr,
+                                                                 **fused_kernel(self.cfg))
+        self.value_opt = OPTIMIZERS[self.cfg.value_optimizer](self.value_net.parameters(), lr=self.cfg.value_lr,
+                                                               **fused_kernel(self.cfg))
 
     def start_stage(self, num_envs: int, max_steps: int, reset_optimizer: bool) -> None:
         """Drop in-progress episodes. Steps are kept in (max_steps, N, ...) arrays with one

@@ -20,7 +20,7 @@ all three with different rows points at the code (compare commits).
 from __future__ import annotations
 
 import hashlib
-from typing import Dict
+from typing import Dict, Optional
 
 import numpy as np
 
@@ -92,18 +92,19 @@ LEARN_CONFIG = {"ppo": {"rollout_steps": 32, "minibatches": 2}, "reinforce": {"e
 LEARN_STEPS, EPISODE = 64, 16
 
 
-def learning(name: str, nudge: bool = False) -> str:
+def learning(name: str, nudge: bool = False, extra: Optional[dict] = None) -> str:
     """Digest of agent `name` learning: it acts on fixed random observations for LEARN_STEPS
     steps of 4 environments (episodes of EPISODE steps, alternately ended by the task and by the
     time limit), rewarded by a fixed function of its actions; then its weights and every
-    update's stats. `nudge` moves one weight by one ulp first (tests)."""
+    update's stats. `nudge` moves one weight by one ulp first, `extra` sets agent options (tests)."""
     import torch
 
     from agents import make_agent
     from agents.base import Transition
     from envs import layout
     spec, envs = layout.spec(2, True), 4
-    agent = make_agent({"name": name, **LEARN_CONFIG.get(name, {})}, spec.dim, envs, seed=7, obs_spec=spec)
+    agent = make_agent({"name": name, **LEARN_CONFIG.get(name, {}), **(extra or {})}, spec.dim, envs, seed=7,
+                       obs_spec=spec)
     if nudge:
         with torch.no_grad():
             first = next(iter(agent.parameters()))

@@ -91,8 +91,9 @@ def test_the_centralised_critic_sees_the_teammate_and_the_decentralised_one_does
         assert (not torch.allclose(v0, v1)) == changes
 
 
-@pytest.mark.parametrize("name", ["reinforce", "ppo"])
-def test_a_saved_agent_continues_exactly_like_the_original(name):
+@pytest.mark.parametrize("name,extra", [("reinforce", {}), ("ppo", {}), ("ppo", {"fused": True}),
+                                        ("reinforce", {"fused": True, "policy_optimizer": "adam"})])
+def test_a_saved_agent_continues_exactly_like_the_original(name, extra):
     def drive(agent, steps, rng):
         out = []
         for t in range(steps):
@@ -104,13 +105,13 @@ def test_a_saved_agent_continues_exactly_like_the_original(name):
         return np.stack(out)
 
     kw = dict(obs_dim=3, num_envs=4, seed=5)
-    a, b = make_agent(SMALL[name], **kw), make_agent(SMALL[name], **kw)
+    a, b = make_agent({**SMALL[name], **extra}, **kw), make_agent({**SMALL[name], **extra}, **kw)
     drive(a, 13, np.random.default_rng(1))  # mid-rollout and with episodes half done
     b.load_state_dict(a.state_dict())
     if name == "ppo":  # a checkpoint holding the whole rollout (as before they held its filled steps only)
         whole = {**a.state_dict(), "buf": {k: v.clone() for k, v in a.buf.items()}}
         assert len(a.state_dict()["buf"]["x"]) == a.cursor < len(whole["buf"]["x"])
-        c = make_agent(SMALL[name], **kw)
+        c = make_agent({**SMALL[name], **extra}, **kw)
         c.load_state_dict(whole)
         np.testing.assert_array_equal(drive(c, 30, np.random.default_rng(2)), drive(b, 30, np.random.default_rng(2)))
         b.load_state_dict(a.state_dict())
@@ -157,6 +158,7 @@ def test_reset_optimizer_starts_the_stage_with_fresh_optimizer_state(name, opt):
     ({"name": "ppo", "lr": "fast"}, "agent.lr='fast'"),
     ({"name": "ppo", "gae_lambda": 1.5}, "agent.gae_lambda=1.5: must be in [0, 1]"),
     ({"name": "reinforce", "activation": "gelu"}, "agent.activation='gelu': allowed tanh, relu"),
+    ({"name": "reinforce", "fused": True}, "agent.fused=true: torch has no fused RMSprop (agent.policy_optimizer=rmsprop"),
 ])
 def test_bad_agent_options_are_one_clear_message(raw, needle):
     with pytest.raises(ConfigError) as e:
@@ -347,3 +349,22 @@ def test_two_updates_side_by_side_equal_each_alone_on_one_thread(name):
         assert b.update_threads == 2
     assert torch.get_num_threads() == 2
     torch.set_num_threads(1)
+
+
+@pytest.mark.parametrize("name,extra", [("ppo", {}), ("reinforce", {"policy_optimizer": "adam"})])
+def test_a_fused_update_does_not_read_torchs_vector_square_root(monkeypatch, name, extra):
+    """agent.fused=true: what the CPU's approximate square roots change (torch.sqrt is MKL's vector
+    math) leaves the update alone. torch.sqrt moved by one ulp changes the unfused update's weights
+    and stats (curriculum.fingerprint.learning) and not the fused one's."""
+    from curriculum.fingerprint import learning
+    fused, unfused = learning(name, extra={**extra, "fused": True}), learning(name, extra=extra)
+    real = torch._C.TensorBase.sqrt
+
+    def nudged(t, *args, **kwargs):
+        out = real(t)
+        return torch.nextafter(out, torch.full_like(out, float("inf")))
+    monkeypatch.setattr(torch.Tensor, "sqrt", nudged)
+    monkeypatch.setattr(torch, "sqrt", nudged)
+    monkeypatch.setattr(torch, "_foreach_sqrt", lambda ts: [nudged(t) for t in ts])
+    assert learning(name, extra=extra) != unfused
+    assert learning(name, extra={**extra, "fused": True}) == fused

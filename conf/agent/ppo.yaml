@@ -36,3 +36,5 @@ squash: tanh               # S: CleanRL clips; on Env 3 / 0 defenders clip staye
                            #    tanh with std 0.6 rose to 11% at 1000 (then fell as the std collapsed to 0.2)
 bootstrap_truncated: true  # S: at the time limit add gamma V(final obs) (CleanRL does not)
 bf16: false                # S: bfloat16 autocast for update passes (this CPU has AMX)
+fused: false               # S: Adam's fused kernel: exactly rounded square roots, not the CPU's approximate ones
+                           #    (with MKL_CBWR=COMPATIBLE the cross-CPU mode: docs/reference/run.md)

@@ -25,3 +25,5 @@ off_policy: truncated_is  # none | truncated_is: weight each step by min(1, pi_n
 episodes_per_update: 16   # update once this many episodes have ended, from all of them (1 shipped, then 4; 4 collapsed on Env 1)
 max_grad_norm: 10.0
 bf16: false               # bfloat16 autocast for the update's forward passes (AMX on this CPU)
+fused: false              # fused Adam/SGD (no RMSprop: set both optimizers to adam or sgd): exactly rounded
+                          # square roots, not the CPU's approximate ones (docs/reference/agent.md)
