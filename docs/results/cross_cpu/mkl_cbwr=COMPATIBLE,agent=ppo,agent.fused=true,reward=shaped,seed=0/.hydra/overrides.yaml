@@ -1,0 +1,9 @@
+- +experiment=paper_env2
+- agent=ppo
+- reward=shaped
+- seed=0
+- agent.fused=true
+- curriculum.stages.train.episodes=2000
+- sim.nthread=1
+- sim.torch_threads=1
+- progress=false
