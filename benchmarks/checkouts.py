@@ -3,12 +3,14 @@ the training path costs or saves.
 
     python benchmarks/checkouts.py OTHER_CHECKOUT [--episodes 600] [--repeats 2] [--agent ppo]
                                    [--defenders 0,2] [--envs 32] [--threads 2] [--overrides "KEY=VALUE ..."]
-                                   [--env "NAME=VALUE ..."]
+                                   [--env "NAME=VALUE ..."] [--mine "KEY=VALUE ..."]
 
 OTHER_CHECKOUT is a directory holding another version of stepwise (a `git worktree add` of an
 earlier commit); its run.py runs with this interpreter and imports that checkout's modules.
 --env sets environment variables for this checkout's runs only, so `checkouts.py . --env
-MKL_CBWR=COMPATIBLE` prices a numerical-kernel setting on the same code.
+MKL_CBWR=COMPATIBLE` prices a numerical-kernel setting on the same code; --mine adds run.py
+overrides to this checkout's runs only, so `checkouts.py . --mine agent.fused=true` prices an
+option the same way (--overrides go to both).
 For each defender count, the two run.py's run alternately (--repeats pairs) on Env 3's task
 with that many defenders, one stage of --episodes episodes, no evaluations; each prints its
 control steps/s (env_steps / wall_seconds from its summary.json) and the ratio of the means,
@@ -47,6 +49,7 @@ def main():
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--overrides", default="", help="more run.py overrides, space-separated (env.opponents=learn)")
     p.add_argument("--env", default="", help="environment variables for this checkout's runs, space-separated")
+    p.add_argument("--mine", default="", help="run.py overrides for this checkout's runs only, space-separated")
     a = p.parse_args()
     if not (a.other / "run.py").is_file():
         sys.exit(f"checkouts.py: error: {a.other} holds no run.py; give a checkout of stepwise")
@@ -58,11 +61,12 @@ def main():
               f"sim.num_envs={a.envs}", f"sim.nthread={a.threads}", "progress=false", "eval.every=0", *a.overrides.split()]
     print(f"python run.py, {a.episodes} episodes, {a.agent}, N={a.envs}, {a.threads} thread(s)"
           f"{', ' + a.overrides if a.overrides else ''}; control steps/s")
-    print(f"| task | {a.other} | this checkout{' with ' + a.env if a.env else ''} | this / other |")
+    mine = " ".join(x for x in (a.env, a.mine) if x)
+    print(f"| task | {a.other} | this checkout{' with ' + mine if mine else ''} | this / other |")
     print("| --- | --- | --- | --- |")
     for d in map(int, a.defenders.split(",")):
         args = common + [f"+curriculum.stages.train.env.defenders={d}"]
-        pairs = [(rate(a.other, args), rate(ROOT, args, env)) for _ in range(a.repeats)]
+        pairs = [(rate(a.other, args), rate(ROOT, args + a.mine.split(), env)) for _ in range(a.repeats)]
         other, this = (sum(x) / len(x) for x in zip(*pairs))
         print(f"| 2v{d} | {other:.0f} | {this:.0f} | {this / other:.2f} |")
         sys.stdout.flush()
