@@ -176,3 +176,8 @@ def fingerprint_parts(source: dict, here: dict) -> List[str]:
     """Fingerprint entries that differ (both recorded), e.g. ['physics/2v2', 'torch/ppo']."""
     fa, fb = source.get("fingerprint") or {}, here.get("fingerprint") or {}
     return [k for k in sorted(set(fa) & set(fb)) if fa[k] != fb[k]]
+
+
+def unrecorded_parts(source: dict, here: dict) -> List[str]:
+    """Fingerprint entries `here` has and `source` predates (it records none of them), sorted."""
+    return sorted(set(here.get("fingerprint") or {}) - set(source.get("fingerprint") or {}))

@@ -17,7 +17,7 @@ from __future__ import annotations
 import shlex
 import time
 from pathlib import Path
-from typing import List, Optional, Tuple
+from typing import List, Tuple
 
 import yaml
 from omegaconf import OmegaConf
@@ -101,21 +101,20 @@ def before(source: Path, here: dict) -> List[str]:
     diffs = provenance.differences(sittings[-1], here)
     lines.append("rerun: same code, libraries, instruction sets and threads as the source: its rows should "
                  "match row for row" if not diffs else "rerun: differs from the source in: " + "; ".join(diffs))
-    command = environment_command(sittings[-1], here, source)
-    if command:
-        lines.append(f"rerun: the source ran under other kernel settings; under the same: {command}")
-    return lines
+    return lines + kernel_settings(sittings[-1], here, source)
 
 
-def environment_command(source: dict, here: dict, where: Path) -> Optional[str]:
-    """The command that reruns under the source sitting's kernel environment (MKL_CBWR, which
-    pins MKL's code path, and the like: provenance.KERNEL_ENV), when this process's differs."""
+def kernel_settings(source: dict, here: dict, where: Path) -> List[str]:
+    """The line giving the command that reruns under the source sitting's kernel environment
+    (MKL_CBWR, which pins MKL's code path, and the like: provenance.KERNEL_ENV), when this
+    process's differs; none when they agree."""
     theirs, mine = source.get("environment") or {}, here.get("environment") or {}
     if theirs == mine:
-        return None
+        return []
     changes = [f"-u {k}" for k in sorted(mine) if k not in theirs] + \
         [f"{k}={shlex.quote(v)}" for k, v in sorted(theirs.items()) if mine.get(k) != v]
-    return f"env {' '.join(changes)} python run.py rerun={shlex.quote(str(Path(where).resolve()))}"
+    return ["rerun: the source ran under other kernel settings; under the same: "
+            f"env {' '.join(changes)} python run.py rerun={shlex.quote(str(Path(where).resolve()))}"]
 
 
 def worktree_command(commit: str, source: Path) -> str:
@@ -148,10 +147,8 @@ def after(source: Path, out: Path) -> List[str]:
     if parts:
         lines.append(f"rerun: the fingerprints differ in {', '.join(parts)}: {components(parts)} computes "
                      "differently on this machine or library set")
-        command = environment_command(src, here, source)
-        if command:
-            lines.append(f"rerun: the source ran under other kernel settings; under the same: {command}")
-    elif unrecorded := sorted(set(here.get("fingerprint") or {}) - set(src.get("fingerprint") or {})):
+        lines += kernel_settings(src, here, source)
+    elif unrecorded := provenance.unrecorded_parts(src, here):
         lines.append(f"rerun: the fingerprint entries the source records agree, but it predates "
                      f"{', '.join(unrecorded)}: " + ("the code, or " if _code_differs(src, here) else "")
                      + "what those would see, differs")

@@ -66,7 +66,7 @@ def main(argv=None) -> int:
         print("fingerprint: that sitting records none, so nothing to compare it with")
         return 0
     if not parts:
-        unrecorded = sorted(set(here["fingerprint"]) - set(source["fingerprint"]))
+        unrecorded = provenance.unrecorded_parts(source, here)
         print(f"fingerprint: all {len(set(here['fingerprint']) & set(source['fingerprint']))} entries equal: this "
               "machine computes what the run's did (on its code, a rerun matches row for row)"
               + (f"; the run's sitting predates {', '.join(unrecorded)}" if unrecorded else ""))

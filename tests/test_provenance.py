@@ -132,13 +132,18 @@ def test_rerun_says_what_differs_before_it_starts_and_that_the_rows_match(tiny, 
     assert lines[2:] == ["rerun: its 8 rows match the source's row for row (21 columns each)"]
 
 
-def test_rerun_names_the_first_differing_row_and_the_fingerprint_that_differs(tiny, tmp_path):
-    src = tmp_path / "source"
+def copy_with_a_longer_episode(tiny, src, row: int):
+    """tiny copied to src, with episode `row`'s length (1-based) set to 999 in metrics.csv."""
     shutil.copytree(tiny, src)
     text = (src / "metrics.csv").read_text().splitlines()
-    header, row = text[0].split(","), text[3].split(",")
-    row[header.index("length")] = "999"
-    (src / "metrics.csv").write_text("\n".join(text[:3] + [",".join(row)] + text[4:]) + "\n")
+    header, cells = text[0].split(","), text[row].split(",")
+    cells[header.index("length")] = "999"
+    (src / "metrics.csv").write_text("\n".join(text[:row] + [",".join(cells)] + text[row + 1:]) + "\n")
+
+
+def test_rerun_names_the_first_differing_row_and_the_fingerprint_that_differs(tiny, tmp_path):
+    src = tmp_path / "source"
+    copy_with_a_longer_episode(tiny, src, 3)
     record = json.loads((src / "provenance.json").read_text())
     record["sittings"][-1]["fingerprint"]["torch/ppo"] = "0" * 16
     (src / "provenance.json").write_text(json.dumps(record))
@@ -153,14 +158,10 @@ def test_rerun_names_the_first_differing_row_and_the_fingerprint_that_differs(ti
 
 
 def test_rerun_whose_torch_differs_under_other_kernel_settings_gives_the_command_with_them(tiny, tmp_path):
-    from curriculum.rerun import after, environment_command
+    from curriculum.rerun import after, kernel_settings
     src, out = tmp_path / "source", tmp_path / "again"
-    shutil.copytree(tiny, src)
+    copy_with_a_longer_episode(tiny, src, 1)
     shutil.copytree(tiny, out)
-    text = (src / "metrics.csv").read_text().splitlines()
-    header, row = text[0].split(","), text[1].split(",")
-    row[header.index("length")] = "999"
-    (src / "metrics.csv").write_text("\n".join(text[:1] + [",".join(row)] + text[2:]) + "\n")
     record = json.loads((src / "provenance.json").read_text())
     record["sittings"][-1]["fingerprint"]["torch/reinforce"] = "0" * 16
     record["sittings"][-1]["environment"] = {"MKL_CBWR": "COMPATIBLE", "MUJOCO_GL": "disable"}
@@ -174,7 +175,7 @@ def test_rerun_whose_torch_differs_under_other_kernel_settings_gives_the_command
     assert lines[2] == ("rerun: the source ran under other kernel settings; under the same: "
                         f"env -u OMP_NUM_THREADS MKL_CBWR=COMPATIBLE MUJOCO_GL=disable python run.py rerun={src.resolve()}")
     same = {"environment": {"MKL_CBWR": "COMPATIBLE"}}
-    assert environment_command(same, same, src) is None
+    assert kernel_settings(same, same, src) == []
     # a source made before the learning entries, agreeing on the rest: not blamed on the code alone
     record["sittings"][-1]["fingerprint"] = {k: v for k, v in mine["sittings"][-1]["fingerprint"].items()
                                              if not k.startswith("learning/")}
