@@ -22,6 +22,20 @@ from opponents import Scene, Team
 
 _VEL = mujoco.mjtStage.mjSTAGE_VEL.value
 _NONE = mujoco.mjtStage.mjSTAGE_NONE.value
+# compiled scenarios by repr(EnvConfig), a few per process: a run builds one environment to train
+# and one per evaluation, all of one model, and building and compiling the MJCF is most of their
+# start-up (each Batch steps a copy of the model; the template itself is only read)
+_TEMPLATES: dict = {}
+_KEEP = 8
+
+
+def _template(cfg: EnvConfig) -> ComposerScenario:
+    key = repr(cfg)
+    if key not in _TEMPLATES:
+        if len(_TEMPLATES) >= _KEEP:
+            _TEMPLATES.pop(next(iter(_TEMPLATES))).env.close()
+        _TEMPLATES[key] = ComposerScenario(cfg, 0)
+    return _TEMPLATES[key]
 
 
 def _sensor_cols(physics, sensors) -> list:
@@ -110,7 +124,7 @@ class BatchVecEnv:
         self.defenders = np.full(num_envs, cfg.defenders)  # present this episode, per environment
         self.draw_tasks = lambda ids: np.zeros(len(ids), int)  # the caller's sampler replaces it
         self.obs_dim = layout.obs_dim(cfg.max_defenders, cfg.history_obs)
-        template = ComposerScenario(cfg, 0)  # builds and compiles the MJCF; ids come from it
+        template = _template(cfg)  # the compiled MJCF; ids come from it
         ph, task = template.physics, template.task
         self.model = ph.model._model
         self.batch = mj_batch.Batch(self.model, nsim=num_envs, nthread=min(nthread, num_envs),
@@ -164,7 +178,6 @@ class BatchVecEnv:
         self.touched = np.zeros((num_envs, 2), bool)
         self.off_court = np.zeros(num_envs, bool)
         self._record = None  # step's substep records, reused
-        template.env.close()
 
     # --- episodes --------------------------------------------------------------
     def _reset_ids(self, ids: np.ndarray) -> None:

@@ -1,8 +1,6 @@
 """Running stepwise's command-line programs the way a user does, each in a process of its own
 (forked from tests/forkserver.py's server, which has done the imports)."""
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -87,9 +85,7 @@ def kill_and_roll_back(proc, checkpoint: Path, keep_below: int, kill_at: int, ti
 def killed_and_resumed(args, out: Path, keep_below: int, kill_at: int):
     """run.py with args into out, SIGKILLed once it checkpoints at >= kill_at episodes and put back
     to its first checkpoint below keep_below (kill_and_roll_back), then resumed: the resume's result."""
-    proc = subprocess.Popen([sys.executable, "run.py", *args, f"hydra.run.dir={out}"], cwd=ROOT,
-                            env={**os.environ, "MUJOCO_GL": "disable"}, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+    proc = start([*args, f"hydra.run.dir={out}"])
     caught = kill_and_roll_back(proc, out / "checkpoints" / "last.pt", keep_below=keep_below, kill_at=kill_at)
     assert caught and not (out / "summary.json").exists(), "the run was not caught mid-way"
     return run([f"resume={out}"])
