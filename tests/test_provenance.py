@@ -3,7 +3,6 @@ which component differs; rerun= explaining a difference."""
 import json
 import shutil
 import subprocess
-import sys
 
 import pytest
 
@@ -56,9 +55,8 @@ def test_the_dirty_flag_and_diff_follow_a_change_to_a_tracked_file(tmp_path):
     assert provenance.code(tmp_path / "untracked.py")["commit"] is None  # not a checkout: said so
 
 
-def fingerprint_cli(*args):
-    return subprocess.run([sys.executable, "-m", "results.fingerprint", *args], cwd=ROOT, capture_output=True,
-                          text=True, timeout=300)
+def fingerprint_cli(*args):  # a process of its own, forked from tests/forkserver.py's server
+    return run(["results.fingerprint", *args], script="-m", timeout=300)
 
 
 def test_the_fingerprint_is_equal_in_two_processes_and_across_mujoco_threads_and_names_what_differs(tiny, tmp_path):
