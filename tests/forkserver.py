@@ -1,9 +1,8 @@
 """Run stepwise's programs for tests without paying their imports every time.
 
 A server process imports what the programs import (torch and its compiler front end, which
-torch's optimizers load on first use, MuJoCo, dm_control's soccer, Hydra and its plugins, Optuna,
-the project's own modules) and then, per
-command, forks a child that runs the program as `python <script> <args>` would: its own process
+torch's optimizers load on first use, MuJoCo, dm_control's soccer, Hydra and its plugins, Optuna)
+and then, per command, forks a child that runs the program as `python <script> <args>` would: its own process
 with its own pid, exit status, argv, working directory, environment, stdout and stderr, its
 non-daemon threads joined and its exit handlers run at the end. Only the imports are shared, and
 the server never runs a torch operation or starts a thread, so forking it is safe. About 5 s of
@@ -81,14 +80,10 @@ def _imports() -> None:
     from dm_control.locomotion import soccer  # noqa: F401
     import matplotlib  # noqa: F401  (compare.py's plots, with the Agg backend it selects itself)
     import scipy.stats  # noqa: F401
-    # the project's programs' own imports (their modules find files from their resolved paths, so a
-    # scratch copy of the project reads the same ones), and Hydra's plugin discovery, which imports
-    # every launcher and sweeper: about 0.75 s of every run.py and 0.4 s of every compare.py
-    import compare  # noqa: F401
-    import replay  # noqa: F401
-    import run  # noqa: F401  (its main() runs only as __main__)
-    import results.crossplay, results.fingerprint, results.publish, results.restore, results.status  # noqa: F401,E401
-    import results.tuned  # noqa: F401
+    # Hydra's plugin discovery, which imports every launcher and sweeper (SQLAlchemy with Optuna's
+    # storages, and the project's sweeps/): about 0.6 s of every run.py. The project's other modules
+    # are left to each program, as in a fresh process (a registry filled before an import is read,
+    # as tests/test_curricula.py's new promotion rule is, needs that order)
     from hydra.core.plugins import Plugins
     Plugins.instance()
 
