@@ -3,8 +3,8 @@
 A server process imports what the programs import (torch and its compiler front end, which torch's
 optimizers load on first use, MuJoCo, dm_control's soccer, Hydra and its plugins, Optuna) and then,
 per command, forks a child that runs the program as `python <script> <args>` would: its own process
-with its own pid, exit status, argv, working directory, environment, stdout and stderr, its non-
-daemon threads joined and its exit handlers run at the end. Only the imports are shared, and the
+with its own pid, exit status, argv, working directory, environment, stdout and stderr, its
+non-daemon threads joined and its exit handlers run at the end. Only the imports are shared, and the
 server never runs a torch operation or starts a thread, so forking it is safe. About 5 s of every
 run.py's start-up here; tests/cli.py's `run` and tests/test_readme.py use it, and `start` for a run
 a test signals or kills while it runs (from a second server, which does not wait for it).
