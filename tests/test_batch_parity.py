@@ -87,3 +87,32 @@ def test_staggered_starts_end_first_episodes_at_their_offsets_on_both_backends()
         ends.append(first_end)
     np.testing.assert_array_equal(ends[0], [10, 7, 3])
     np.testing.assert_array_equal(ends[1], ends[0])
+
+
+@pytest.mark.parametrize("pinned", [False, True])
+def test_environments_of_one_scenario_share_its_compiled_model_and_nothing_else(pinned):
+    """A process builds a scenario's model once (a run's training and evaluation environments):
+    one built beside another that is stepping plays exactly as one built from a fresh compile."""
+    from envs import batch_backend
+    cfg = busy_env3(2, pin_defenders=pinned)
+    rng = np.random.default_rng(1)
+    actions = rng.uniform(-1, 1, (120, 2, 2, 3))
+    busy = BatchVecEnv(cfg, 2, seed=5, nthread=1)
+    busy.reset()
+    for a in actions[:30]:
+        busy.step(a)
+    second = BatchVecEnv(cfg, 2, seed=3, nthread=1)
+    batch_backend._TEMPLATES.clear()
+    fresh = BatchVecEnv(cfg, 2, seed=3, nthread=1)
+    assert second.model is busy.model and fresh.model is not busy.model  # shared, and not shared
+    np.testing.assert_array_equal(second.reset(), fresh.reset())
+    done = 0
+    for t, a in enumerate(actions):
+        busy.step(-a)  # the other environment goes on moving between their steps
+        (o2, e2, f2), (o3, e3, f3) = second.step(a), fresh.step(a)
+        np.testing.assert_array_equal(o2, o3, err_msg=f"step {t}")
+        np.testing.assert_array_equal(f2, f3, err_msg=f"final obs at step {t}")
+        for k in EVENT_KEYS:
+            np.testing.assert_array_equal(getattr(e2, k), getattr(e3, k), err_msg=f"{k} at step {t}")
+        done += int(e2.done.sum())
+    assert done >= 4  # episodes ended and reset along the way
