@@ -600,26 +600,23 @@ def test_the_readme_study_loop_runs_publishes_compares_and_skips_finished_jobs_w
     assert {name: digests(sweep / name) for name in jobs} == before
 
 
-@pytest.mark.parametrize("agent", ["ppo", "reinforce"])
-def test_an_option_added_later_at_its_default_leaves_a_jobs_digest_alone(agent):
-    """A study begun before an option existed continues at a newer commit (curriculum/restart.py
-    LATER_KEYS): its saved config, without the option, has the digest today's composition has."""
+@pytest.mark.parametrize("study", ["selfplay_env3"])  # the studies still running, which new code continues
+def test_a_running_studys_finished_jobs_compose_to_their_recorded_digest_with_todays_code(study):
+    """An option added since a study began is, at its default, no new job (curriculum/restart.py
+    LATER_KEYS): each finished job's overrides, composed with today's conf/, give the digest its
+    summary recorded, so the study continues at a newer commit instead of refusing its own runs."""
+    import yaml
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
     from curriculum.experiment import register_schema
-    from curriculum.restart import LATER_KEYS, digest
+    from curriculum.restart import digest
     register_schema()  # conf/config.yaml's schema, as run.py registers it
+    summaries = sorted((ROOT / "docs" / "results" / study).glob("*/summary.json"))
+    assert len(summaries) >= 4
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        today = OmegaConf.to_container(compose(config_name="config", overrides=[f"agent={agent}"]),
-                                       resolve=True)
-    today.pop("hydra", None)
-    older = json.loads(json.dumps(today))
-    for key, default in LATER_KEYS.items():  # a run from before them had none of those at their defaults
-        section, last = key.split(".")
-        if older.get(section, {}).get(last, default) == default:
-            older.get(section, {}).pop(last, None)
-    assert "fused" in today["agent"] and "fused" not in older["agent"]
-    assert digest(older) == digest(today)
-    today["agent"]["fused"] = True  # away from its default: another job
-    assert digest(older) != digest(today)
+        for summary in summaries:
+            overrides = yaml.safe_load((summary.parent / ".hydra" / "overrides.yaml").read_text())
+            today = compose(config_name="config", overrides=overrides)
+            assert digest(OmegaConf.to_object(today)) == json.loads(summary.read_text())["config_digest"], \
+                summary.parent.name
