@@ -9,7 +9,9 @@ export MUJOCO_GL ?= disable
 $(BIN)/.installed: pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -e '.[test]' --config-settings editable_mode=compat
+	# --no-compile: pip byte-compiles every installed file (1 min 10 s here, mostly modules nothing
+	# imports); Python compiles the ones a run imports on first use (about 2 s) and keeps them
+	$(BIN)/pip install -q --no-compile -e '.[test]' --config-settings editable_mode=compat
 	touch $@
 
 install: $(BIN)/.installed

@@ -31,13 +31,23 @@ class Run:
     condition: str = ""
     reason: Optional[str] = None
     trial: Optional[int] = None  # the Optuna trial number (trial.json) in a sweep
-    _metrics: Optional[List[dict]] = field(default=None, repr=False)
+    _metrics: Optional[Dict[str, list]] = field(default=None, repr=False)
 
-    def metrics(self) -> List[dict]:
-        if self._metrics is None:  # a running job's last line may be half written
-            self._metrics = [row for row in read_csv(self.path / "metrics.csv")
-                             if None not in row.values() and isinstance(row.get("episode"), float)]
+    def metrics(self) -> Dict[str, list]:
+        """metrics.csv a column at a time (name -> values; a study's metrics are millions of
+        cells, and a dict per row was most of compare.py's time): its whole rows with an
+        episode number (a running job's last line may be half written)."""
+        if self._metrics is None:
+            columns = read_columns(self.path / "metrics.csv")
+            keep = [isinstance(e, float) for e in columns.get("episode", [])]
+            if not all(keep):
+                columns = {k: [v for v, ok in zip(c, keep) if ok] for k, c in columns.items()}
+            self._metrics = columns
         return self._metrics
+
+    def episodes(self) -> int:
+        """How many rows metrics() holds."""
+        return len(self.metrics().get("episode", ()))
 
 
 def checked(path: Path, max_bytes: int) -> Path:
@@ -49,21 +59,40 @@ def checked(path: Path, max_bytes: int) -> Path:
         raise CompareError(str(e)) from None
 
 
-def read_csv(path: Path) -> List[dict]:
-    """path, or its gzip copy path.gz (published results, results/publish.py)."""
+def _reader(path: Path):
+    """An open text file of path, or of its gzip copy path.gz (published results, results/publish.py); None if neither."""
     from curriculum.run_dir import CSV_BYTES
     gz = path.with_name(path.name + ".gz")
-    if not path.exists() and not gz.exists():
+    if path.exists():
+        return open(checked(path, CSV_BYTES), newline="")
+    return gzip.open(checked(gz, CSV_BYTES), "rt", newline="") if gz.exists() else None
+
+
+def read_csv(path: Path) -> List[dict]:
+    """path's rows (or its gzip copy's), numbers as floats."""
+    f = _reader(path)
+    if f is None:
         return []
-    with (open(checked(path, CSV_BYTES), newline="") if path.exists()
-          else gzip.open(checked(gz, CSV_BYTES), "rt", newline="")) as f:
+    with f:
         return _rows(csv.reader(f))
 
 
+def read_columns(path: Path) -> Dict[str, list]:
+    """path's whole rows (or its gzip copy's) as columns, numbers as floats: header -> values."""
+    f = _reader(path)
+    if f is None:
+        return {}
+    with f:
+        reader = csv.reader(f)
+        header = next(reader, None) or []
+        whole = [r for r in reader if len(r) == len(header)]
+    return {k: _column(c) for k, c in zip(header, zip(*whole))} if whole else {k: [] for k in header}
+
+
 def _rows(reader) -> List[dict]:
-    """csv.DictReader's rows with numbers as floats, converted a column at a time (a study's
-    metrics are millions of cells). A row of another length (a running job's half-written last
-    line) is what DictReader makes of it: missing fields None, extra ones a list under None."""
+    """csv.DictReader's rows with numbers as floats, converted a column at a time. A row of
+    another length (a running job's half-written last line) is what DictReader makes of it:
+    missing fields None, extra ones a list under None."""
     header = next(reader, None)
     if header is None:
         return []
@@ -87,8 +116,9 @@ def _rows(reader) -> List[dict]:
 def _column(cells: tuple) -> list:
     try:
         return [float(c) for c in cells]
-    except ValueError:  # text in the column: cell by cell
-        return [_number(c) for c in cells]
+    except ValueError:  # text in the column: each distinct cell once (a text column holds a few names)
+        values = {c: _number(c) for c in set(cells)}
+        return [values[c] for c in cells]
 
 
 def write_csv(path: Path, columns: List[str], rows: List[dict]) -> None:

@@ -16,8 +16,9 @@ COLUMNS = ["condition", "seed", "status", "run", "episodes", "final_success", "b
            "auc", "first_success_episode", "train_success", "goal", "both_touched"]
 
 
-def _share(rows: List[dict], test) -> float:
-    return float(np.mean([test(r) for r in rows])) if rows else float("nan")
+def _share(hits) -> float:
+    hits = list(hits)
+    return float(np.mean(hits)) if hits else float("nan")
 
 
 def by_run(runs: List[Run], last: int, level: float) -> List[dict]:
@@ -27,19 +28,19 @@ def by_run(runs: List[Run], last: int, level: float) -> List[dict]:
     out = []
     for r in runs:
         nums = run_numbers(r, level)
-        metrics = r.metrics()
-        tail = metrics[-last:]
-        first = next((row["episode"] for row in metrics if row["success"] == 1), math.inf)
+        m = r.metrics()
+        tail = {k: c[-last:] for k, c in m.items()}
+        first = next((e for e, s in zip(m.get("episode", []), m.get("success", [])) if s == 1), math.inf)
         rates = [e["success_rate"] for e in r.evals]
-        has = set(metrics[0]) if metrics else set()
+        has = set(m) if r.episodes() else set()
         out.append({
             "condition": r.condition, "seed": r.config["seed"], "status": r.status, "run": r.path.name,
             "episodes": nums["episodes"], "final_success": nums["final"],
             "best_success": max(rates) if rates else float("nan"), "episodes_to_level": nums["to_level"],
             "auc": nums["auc"], "first_success_episode": first,
-            "train_success": _share(tail, lambda row: row["success"] == 1),
-            "goal": _share(tail, lambda row: row["goal"] == 1) if "goal" in has else float("nan"),
-            "both_touched": (_share(tail, lambda row: row["touched_0"] == 1 and row["touched_1"] == 1)
+            "train_success": _share(s == 1 for s in tail.get("success", [])),
+            "goal": _share(g == 1 for g in tail["goal"]) if "goal" in has else float("nan"),
+            "both_touched": (_share(a == 1 and b == 1 for a, b in zip(tail["touched_0"], tail["touched_1"]))
                              if {"touched_0", "touched_1"} <= has else float("nan")),
         })
     return sorted(out, key=lambda row: (row["condition"], row["seed"], row["run"]))

@@ -96,17 +96,17 @@ def _smooth(y: np.ndarray, window: int) -> np.ndarray:
 
 
 def _reward_plot(groups, path: Path, window: int) -> bool:
-    shaped = {n: m for n, m in groups.items() if any(row.get("shaping", 0) for r in m for row in r.metrics())}
+    shaped = {n: m for n, m in groups.items() if any(any(r.metrics().get("shaping", ())) for r in m)}
     if not shaped:
         return False
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), sharex=True)
     for k, (name, members) in enumerate(sorted(shaped.items())):
-        n = min(len(r.metrics()) for r in members)
+        n = min(r.episodes() for r in members)
         if n == 0:
             continue
         x = np.arange(1, n + 1)
         for ax, col, title in zip(axes, ("return", "shaping", "extrinsic"), ("total", "shaping", "extrinsic")):
-            y = np.mean([_smooth(np.array([row[col] for row in r.metrics()[:n]], float), window)
+            y = np.mean([_smooth(np.array(r.metrics()[col][:n], float), window)
                          for r in members], axis=0)
             ax.plot(x, y, color=f"C{k % 10}", label=f"{name} (n={len(members)})")
             _stage_lines(ax, members, f"C{k % 10}")

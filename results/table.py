@@ -22,7 +22,7 @@ def run_numbers(run: Run, level: float, at: int = None, final_evals: int = 1) ->
     normalised AUC, success after `at` final-stage episodes, env steps and wall time."""
     episodes = [e["episode"] for e in run.evals]
     rates = [e["success_rate"] for e in run.evals]
-    last = run.metrics()[-1] if run.summary is None and run.metrics() else {}
+    last = {k: c[-1] for k, c in run.metrics().items()} if run.summary is None and run.episodes() else {}
     s = run.summary or {}
     # per member of eval.opponents (eval.csv's success_<member>); success_rate is their mean
     panel = {k[len("success_"):]: float(np.mean([e[k] for e in run.evals[-final_evals:]]))

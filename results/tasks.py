@@ -20,10 +20,9 @@ def by_task(runs: List[Run], last: int, n_boot: int) -> List[dict]:
     Unfinished, pruned and failed runs get rows of their own, as in the main table."""
     per = {}
     for r in runs:
-        rows = r.metrics()
-        tasks = {}
-        for row in rows:
-            tasks.setdefault(str(row.get("task") or row["stage_name"]), []).append(row["success"])
+        m, tasks = r.metrics(), {}
+        for task, stage, success in zip(m.get("task") or [None] * r.episodes(), m.get("stage_name", []), m.get("success", [])):
+            tasks.setdefault(str(task or stage), []).append(success)
         for task, successes in tasks.items():
             tail = successes[-last:]
             per.setdefault((r.condition, STATUS_ORDER.index(r.status), task), []).append((len(successes), float(np.mean(tail))))
