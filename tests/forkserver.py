@@ -7,7 +7,9 @@ with its own pid, exit status, argv, working directory, environment, stdout and 
 non-daemon threads joined and its exit handlers run at the end. Only the imports are shared, and the
 server never runs a torch operation or starts a thread, so forking it is safe. About 5 s of every
 run.py's start-up here; tests/cli.py's `run` and tests/test_readme.py use it, and `start` for a run
-a test signals or kills while it runs (from a second server, which does not wait for it).
+a test signals or kills while it runs (from a second server, which does not wait for it). `python()`
+is an executable for a script a test runs that starts the programs itself (continue_studies.sh's PY):
+a third server, on a Unix socket, runs each of its invocations with the invoker's own stdio.
 
 Commands that need another GL backend than MUJOCO_GL=disable (rendering) run as real processes.
 """
@@ -40,8 +42,13 @@ def _child(req: dict) -> None:
         os.chdir(req["cwd"])
         os.environ.clear()
         os.environ.update(req["env"])
-        for fd, path, mode in ((0, os.devnull, os.O_RDONLY), (1, req["stdout"], os.O_WRONLY), (2, req["stderr"], os.O_WRONLY)):
-            os.dup2(os.open(path, mode), fd)
+        if "fds" in req:  # a python() client's own stdin, stdout and stderr
+            for fd, passed in enumerate(req["fds"]):
+                os.dup2(passed, fd)
+        else:
+            for fd, path, mode in ((0, os.devnull, os.O_RDONLY), (1, req["stdout"], os.O_WRONLY),
+                                   (2, req["stderr"], os.O_WRONLY)):
+                os.dup2(os.open(path, mode), fd)
         argv = req["argv"]
         if argv[0] == "-c":
             sys.argv, sys.path[0] = ["-c", *argv[2:]], ""
@@ -135,6 +142,66 @@ def serve_started() -> None:
                     pass
 
 
+def serve_socket(path: str) -> None:
+    """python()'s server: on a Unix socket, a client's request line with its stdin, stdout and
+    stderr; replies "<pid>" at once and "<exit status>" when the child ends (polled, so no thread)."""
+    import socket
+    _imports()
+    listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    listener.bind(path)
+    listener.listen(16)
+    print("ready", flush=True)
+    running = {}  # pid -> the client's connection
+    while True:
+        ready = select.select([listener, sys.stdin], [], [], 0.02)[0]
+        if sys.stdin in ready:
+            return  # end of input: the test process let go of the server
+        if listener in ready:
+            conn, _ = listener.accept()
+            data, fds, _, _ = socket.recv_fds(conn, 1 << 20, 3)
+            while not data.endswith(b"\n"):
+                data += conn.recv(1 << 20)
+            pid = os.fork()
+            if pid == 0:
+                listener.close()
+                _child({**json.loads(data), "fds": fds})
+            for fd in fds:
+                os.close(fd)
+            conn.sendall(f"{pid}\n".encode())
+            running[pid] = conn
+        for pid in list(running):
+            done, status = os.waitpid(pid, os.WNOHANG)
+            if done:
+                conn = running.pop(pid)
+                try:
+                    conn.sendall(f"{os.waitstatus_to_exitcode(status)}\n".encode())
+                except OSError:  # the client is gone (killed): nobody asks
+                    pass
+                conn.close()
+
+
+def client(path: str) -> None:
+    """A python() executable's body: its argv, working directory, environment and stdio run as
+    `python <argv...>` by the server at path; signals are passed on, and its exit status is the child's."""
+    import signal
+    import socket
+    if os.environ.get("MUJOCO_GL", "disable") != "disable":  # the server's imports chose no GL: a real python
+        os.execv(sys.executable, [sys.executable, *sys.argv[1:]])
+    conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    conn.connect(path)
+    req = {"argv": sys.argv[1:], "cwd": os.getcwd(), "env": dict(os.environ)}
+    socket.send_fds(conn, [(json.dumps(req) + "\n").encode()], [0, 1, 2])
+    replies = conn.makefile()
+    pid = int(replies.readline())
+    for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
+        signal.signal(sig, lambda sig, _: os.kill(pid, sig))
+    code = int(replies.readline())
+    if code < 0:  # killed by a signal: so is this process, as the caller would see of a real python
+        signal.signal(-code, signal.SIG_DFL)
+        os.kill(os.getpid(), -code)
+    sys.exit(code)
+
+
 class Started:
     """What start() gives: a running program with subprocess.Popen's poll, wait, send_signal, kill,
     returncode and communicate (its stdout and stderr, always captured)."""
@@ -226,6 +293,37 @@ def start(argv, cwd=ROOT, env=None) -> Started:
     return StartServer.start(argv, cwd, env)
 
 
+class Python:
+    """python(): a socket server (serve_socket) and the executable that asks it."""
+    proc = None
+    folder = None
+
+    @classmethod
+    def executable(cls) -> str:
+        if cls.proc is None or cls.proc.poll() is not None:
+            import atexit
+            import shutil
+            cls.folder = tempfile.mkdtemp(prefix="forkpy")  # a Unix socket's path must be short
+            atexit.register(shutil.rmtree, cls.folder, True)
+            sock = os.path.join(cls.folder, "s")
+            cls.proc = subprocess.Popen([sys.executable, "-m", "tests.forkserver", "--socket", sock], cwd=ROOT,
+                                        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                                        env={**os.environ, "MUJOCO_GL": "disable"})
+            assert cls.proc.stdout.readline() == "ready\n"
+            exe = Path(cls.folder, "python")
+            exe.write_text(f"#!{sys.executable} -S\nimport sys\nsys.path.insert(0, {str(ROOT)!r})\n"
+                           f"from tests.forkserver import client\nclient({sock!r})\n")
+            exe.chmod(0o755)
+        return str(Path(cls.folder, "python"))
+
+
+def python() -> str:
+    """An executable that runs as `python` does (argv, working directory, environment, stdio, exit
+    status, signals passed on) but forks from a server that has done the imports: for a script a
+    test runs that starts stepwise's programs itself (PY=... results/continue_studies.sh)."""
+    return Python.executable()
+
+
 def run(argv, cwd=ROOT, env=None, timeout=600, capture_output=True, text=True) -> subprocess.CompletedProcess:
     """`python <argv...>` in cwd with env (default: this environment): as subprocess.run with
     capture_output and text (always: the keywords are there so a call reads like one), forked
@@ -239,4 +337,7 @@ def run(argv, cwd=ROOT, env=None, timeout=600, capture_output=True, text=True) -
 
 
 if __name__ == "__main__":
-    serve_started() if sys.argv[1:] == ["--started"] else serve()
+    if sys.argv[1:2] == ["--socket"]:
+        serve_socket(sys.argv[2])
+    else:
+        serve_started() if sys.argv[1:] == ["--started"] else serve()

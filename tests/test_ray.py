@@ -73,6 +73,8 @@ def test_a_study_on_ray_gives_a_local_runs_rows_and_continues_after_the_cluster_
     job and resumes the other; both equal the same jobs run locally."""
     address, start_cluster, stop_cluster = cluster
     sweep, ref, length = tmp_path / "ray", tmp_path / "joblib", "curriculum.stages.train.episodes=200"
+    # the same jobs run here, one after the other, while the cluster's starts and stops leave a core idle
+    local = start([*STUDY, "seed=0,1", length, f"hydra.sweep.dir={ref}"], env=ENV)
     proc = start([*STUDY, *on_ray(address), "seed=0,1", length, f"hydra.sweep.dir={sweep}"], env=ENV)
 
     def episodes(job):
@@ -87,11 +89,8 @@ def test_a_study_on_ray_gives_a_local_runs_rows_and_continues_after_the_cluster_
         time.sleep(0.05)
     assert caught, "no job finished with the other checkpointed at 8 episodes within 10 minutes"
     stop_cluster()
-    try:  # the driver would give up on the cluster after Ray's reconnect timeout (about a minute): killed
-        proc.wait(timeout=5)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
+    proc.kill()  # the driver would give up on the cluster only after Ray's reconnect timeout (about a minute)
+    proc.wait()
     done, killed = jobs
     assert not (killed / "summary.json").exists(), "the second job finished before the cluster stopped"
     before = digest(done)
@@ -100,8 +99,8 @@ def test_a_study_on_ray_gives_a_local_runs_rows_and_continues_after_the_cluster_
     assert res.returncode == 0, res.stderr[-3000:]
     assert digest(done) == before  # finished: not run again
     assert "resuming from its checkpoint" in (killed / "run.log").read_text()
-    res = run([*STUDY, "seed=0,1", length, f"hydra.sweep.dir={ref}"])  # the same jobs run here, one after the other
-    assert res.returncode == 0, res.stderr[-3000:]
+    stderr = local.communicate(timeout=600)[1]
+    assert local.returncode == 0, stderr[-3000:]
     for job in (done, killed):
         for name in ("metrics.csv", "eval.csv", "updates.csv"):
             assert rows(job / name) == rows(ref / job.name / name), (job.name, name)

@@ -308,7 +308,7 @@ def test_continue_studies_runs_publishes_and_on_a_new_machine_skips_what_is_done
     script = ROOT / "results" / "continue_studies.sh"
     spec = "tiny:" + ":".join(["paper_env2", *STUDY[2:], "seed=0,1"])
     env = {**os.environ, "RESULTS": str(tmp_path / "published"), "RUNS": str(tmp_path / "first"),
-           "PY": sys.executable, "MUJOCO_GL": "disable"}
+           "PY": forkserver.python(), "MUJOCO_GL": "disable"}
     res = subprocess.run([str(script), spec], cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-2000:]
     pub = tmp_path / "published" / "tiny"
@@ -336,7 +336,7 @@ def test_continue_studies_runs_a_search_as_two_sweepers_of_one_study_and_continu
             "eval.every=4", "eval.episodes=2", "agent.epochs=2", "agent.minibatches=2"]
     spec = ":".join(["tiny_search", "search=ppo", *tiny])
     env = {**os.environ, "RESULTS": str(tmp_path / "published"), "RUNS": str(tmp_path / "first"),
-           "PY": sys.executable, "MUJOCO_GL": "disable"}
+           "PY": forkserver.python(), "MUJOCO_GL": "disable"}
     res = subprocess.run([str(script), spec], cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-2000:]
     # results.status at the end: the trials from the storage, each with its run directory's episodes
@@ -363,6 +363,7 @@ def test_sigterm_to_continue_studies_checkpoints_each_running_job_at_its_last_ro
     long = {"curriculum.stages.train.episodes=12": "curriculum.stages.train.episodes=400",
             "eval.every=4": "eval.every=100", "checkpoint_every=4": "checkpoint_every=1000"}
     spec = "tiny:" + ":".join(["paper_env2", *[long.get(a, a) for a in STUDY[2:]], "seed=0,1"])
+    # real python processes (not forkserver.python()): what is left running is found by command line
     env = {**os.environ, "RESULTS": str(tmp_path / "published"), "RUNS": str(tmp_path / "runs"),
            "STORE": str(tmp_path / "carried"), "PY": sys.executable, "MUJOCO_GL": "disable"}
     proc = subprocess.Popen([str(script), spec], cwd=ROOT, env=env, stdout=subprocess.PIPE,
