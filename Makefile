@@ -9,9 +9,11 @@ export MUJOCO_GL ?= disable
 $(BIN)/.installed: pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	# --no-compile: pip byte-compiles every installed file (1 min 10 s here, mostly modules nothing
-	# imports); Python compiles the ones a run imports on first use (about 2 s) and keeps them
+	# pip byte-compiles the installed files one at a time; compileall does it on every core (each
+	# process would compile its imports again where PYTHONDONTWRITEBYTECODE is set). Its errors
+	# are pip's too: files in newer Pythons' syntax (torch's py312 tests), skipped as pip skips them
 	$(BIN)/pip install -q --no-compile -e '.[test]' --config-settings editable_mode=compat
+	$(BIN)/python -m compileall -qq -j 0 $(VENV)/lib || true
 	touch $@
 
 install: $(BIN)/.installed
