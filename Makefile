@@ -6,12 +6,13 @@ export MUJOCO_GL ?= disable
 
 .PHONY: run test bench install clean
 
+# pip byte-compiles the installed files one at a time; compileall does it on every core (2 min 25 s
+# -> 1 min 32 s here). Uncompiled, every process would compile its imports again where
+# PYTHONDONTWRITEBYTECODE is set. compileall's errors are pip's too: files in newer Pythons' syntax
+# (torch's py312 tests), which pip skips as well.
 $(BIN)/.installed: pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	# pip byte-compiles the installed files one at a time; compileall does it on every core (each
-	# process would compile its imports again where PYTHONDONTWRITEBYTECODE is set). Its errors
-	# are pip's too: files in newer Pythons' syntax (torch's py312 tests), skipped as pip skips them
 	$(BIN)/pip install -q --no-compile -e '.[test]' --config-settings editable_mode=compat
 	$(BIN)/python -m compileall -qq -j 0 $(VENV)/lib || true
 	touch $@
