@@ -60,7 +60,7 @@ def checked(path: Path, max_bytes: int) -> Path:
 
 
 def _reader(path: Path):
-    """An open text file of path, or of its gzip copy path.gz (published results, results/publish.py); None if neither."""
+    """path open as text, or its gzip copy path.gz (published results, results/publish.py); None if neither."""
     from curriculum.run_dir import CSV_BYTES
     gz = path.with_name(path.name + ".gz")
     if path.exists():

@@ -21,7 +21,8 @@ def by_task(runs: List[Run], last: int, n_boot: int) -> List[dict]:
     per = {}
     for r in runs:
         m, tasks = r.metrics(), {}
-        for task, stage, success in zip(m.get("task") or [None] * r.episodes(), m.get("stage_name", []), m.get("success", [])):
+        names = zip(m.get("task") or [None] * r.episodes(), m.get("stage_name", []))
+        for (task, stage), success in zip(names, m.get("success", [])):
             tasks.setdefault(str(task or stage), []).append(success)
         for task, successes in tasks.items():
             tail = successes[-last:]
