@@ -114,6 +114,7 @@ agent:
   squash: tanh
   bootstrap_truncated: true
   bf16: false
+  fused: false
 sim:
   backend: batch
   num_envs: 32

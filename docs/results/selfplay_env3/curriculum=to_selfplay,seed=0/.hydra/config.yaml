@@ -162,6 +162,7 @@ agent:
   squash: tanh
   bootstrap_truncated: true
   bf16: false
+  fused: false
 sim:
   backend: batch
   num_envs: 32
