@@ -86,7 +86,7 @@ def read_columns(path: Path) -> Dict[str, list]:
         reader = csv.reader(f)
         header = next(reader, None) or []
         whole = [r for r in reader if len(r) == len(header)]
-    return {k: _column(c) for k, c in zip(header, zip(*whole))} if whole else {k: [] for k in header}
+    return dict(zip(header, _columns(header, whole)))
 
 
 def _rows(reader) -> List[dict]:
@@ -98,8 +98,7 @@ def _rows(reader) -> List[dict]:
         return []
     lines = [r for r in reader if r]  # DictReader skips blank lines
     whole = [r for r in lines if len(r) == len(header)]
-    columns = [_column(c) for c in zip(*whole)] if whole else [[] for _ in header]
-    converted = iter(dict(zip(header, values)) for values in zip(*columns))
+    converted = iter(dict(zip(header, values)) for values in zip(*_columns(header, whole)))
     out = []
     for r in lines:
         if len(r) == len(header):
@@ -111,6 +110,11 @@ def _rows(reader) -> List[dict]:
                 row[None] = r[len(header):]
             out.append(row)
     return out
+
+
+def _columns(header: list, whole: list) -> List[list]:
+    """The cells of whole rows (each as long as header) a column at a time, numbers as floats."""
+    return [_column(c) for c in zip(*whole)] if whole else [[] for _ in header]
 
 
 def _column(cells: tuple) -> list:

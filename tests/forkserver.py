@@ -111,6 +111,16 @@ def serve() -> None:
         out.flush()
 
 
+def _ended(running: dict) -> list:
+    """The children of running (pid -> whom to tell) that have ended, taken out of it: (whom, exit status) each."""
+    out = []
+    for pid in list(running):
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            out.append((running.pop(pid), os.waitstatus_to_exitcode(status)))
+    return out
+
+
 def serve_started() -> None:
     """start()'s server: replies "<pid>" at once and goes on reading requests; each child's exit
     status goes to its request's "status" file when the child ends (polled, so no thread)."""
@@ -131,15 +141,12 @@ def serve_started() -> None:
                 running[pid] = req["status"]
                 out.write(f"{pid}\n")
                 out.flush()
-        for pid in list(running):
-            done, status = os.waitpid(pid, os.WNOHANG)
-            if done:
-                path = running.pop(pid)  # written whole, then renamed: a poll never reads half of it
-                try:
-                    Path(path + ".tmp").write_text(str(os.waitstatus_to_exitcode(status)))
-                    os.replace(path + ".tmp", path)
-                except OSError:  # the test let go of its handle (its folder is gone): nobody asks
-                    pass
+        for path, code in _ended(running):  # written whole, then renamed: a poll never reads half of it
+            try:
+                Path(path + ".tmp").write_text(str(code))
+                os.replace(path + ".tmp", path)
+            except OSError:  # the test let go of its handle (its folder is gone): nobody asks
+                pass
 
 
 def serve_socket(path: str) -> None:
@@ -169,15 +176,12 @@ def serve_socket(path: str) -> None:
                 os.close(fd)
             conn.sendall(f"{pid}\n".encode())
             running[pid] = conn
-        for pid in list(running):
-            done, status = os.waitpid(pid, os.WNOHANG)
-            if done:
-                conn = running.pop(pid)
-                try:
-                    conn.sendall(f"{os.waitstatus_to_exitcode(status)}\n".encode())
-                except OSError:  # the client is gone (killed): nobody asks
-                    pass
-                conn.close()
+        for conn, code in _ended(running):
+            try:
+                conn.sendall(f"{code}\n".encode())
+            except OSError:  # the client is gone (killed): nobody asks
+                pass
+            conn.close()
 
 
 def client(path: str) -> None:
