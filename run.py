@@ -24,8 +24,9 @@ from omegaconf import OmegaConf  # noqa: E402
 from curriculum.experiment import ExperimentConfig, register_schema, saved_config, validate  # noqa: E402
 from curriculum.orchestrator import Orchestrator, TrainingError  # noqa: E402
 from curriculum import provenance  # noqa: E402
+from curriculum.kernels import pin as pin_kernels  # noqa: E402
 from curriculum.rerun import after as explain_after, before as explain_before  # noqa: E402
-from curriculum.rerun import check_unused, prepare, rerun_config  # noqa: E402
+from curriculum.rerun import check_unused, fresh_dir, prepare, rerun_config  # noqa: E402
 from curriculum.restart import previous  # noqa: E402
 from curriculum.checkpoint import layout_of, load as load_checkpoint  # noqa: E402
 from curriculum.run_dir import RunDirBusy, RunDirError, claimed  # noqa: E402
@@ -43,7 +44,8 @@ def fail(message: str) -> None:
 
 def train(cfg: ExperimentConfig, run_dir: Path, checkpoint=None, report=None) -> dict:
     """Run (or, from a loaded checkpoint, continue) one experiment in run_dir; return its summary."""
-    return Orchestrator(validate(cfg), run_dir, checkpoint=checkpoint, report=report).run()
+    pin_kernels(validate(cfg).sim.cross_cpu)
+    return Orchestrator(cfg, run_dir, checkpoint=checkpoint, report=report).run()
 
 
 def resume_run(run_dir: str) -> float:
@@ -61,7 +63,9 @@ def resume_run(run_dir: str) -> float:
 
 def rerun(source: str, overrides) -> float:
     cfg, out = rerun_config(source, overrides)
-    validate(cfg)
+    pin_kernels(validate(cfg).sim.cross_cpu)  # before the fingerprint below computes
+    if out is None:
+        out = fresh_dir()
     out.mkdir(parents=True, exist_ok=True)
     here = provenance.collect(cfg.sim.nthread, cfg.sim.torch_threads)
     with claimed(out):  # two reruns given one hydra.run.dir: the second stops before writing

@@ -90,6 +90,11 @@ def validate(cfg: ExperimentConfig) -> ExperimentConfig:
         raise ConfigError(f"stages with {' and '.join(map(str, sorted(counts)))} learned defenders: the away learner "
                           "then needs one network for any number of them (opponent.agent.shared_policy true, "
                           "no centralized_critic)")
+    if cfg.sim.cross_cpu:
+        for key, agent in (("agent", agent_config(cfg.agent)), ("opponent.agent", away if cfg.opponent.agent else None)):
+            if agent is not None and not agent.fused:
+                raise ConfigError(f"sim.cross_cpu=true needs {key}.fused=true: the unfused optimizers take "
+                                  "their square roots from instructions each CPU maker approximates its own way")
     if cfg.objective not in OBJECTIVES:
         raise ConfigError(f"objective={cfg.objective!r}: allowed {', '.join(OBJECTIVES)}")
     if cfg.objective == "eval" and cfg.eval.every <= 0:

@@ -11,7 +11,9 @@ picked for this CPU, and its SHA-256 (first 16 hex digits):
 - `learning/<agent>`: each agent acting on fixed observations and rewards until it has updated
   (its own losses, advantages and optimizer: torch and numpy), the weights and update stats
   after. The forward and backward pass alone missed a difference that parts the rows after the
-  first update (a CPU emulator whose square roots and exp/log round differently).
+  first update (a CPU emulator whose square roots and exp/log round differently);
+  `learning/<agent>.fused` the same with agent.fused=true (the cross-CPU mode's update), for the
+  agents whose default optimizers have a fused kernel.
 
 Two machines (or library versions) that agree on `physics` but not on `torch` make the same
 environments and different learners: the rows part where the first update lands. Agreement on
@@ -23,6 +25,8 @@ import hashlib
 from typing import Dict, Optional
 
 import numpy as np
+
+from config_error import ConfigError
 
 SCENARIOS = {"2v0": 0, "2v2": 2}  # defenders on the pitch (Env 3's layout, slots for 2)
 STEPS = 30  # control steps of the rollout: 3 s at 0.1 s, several touches and contacts
@@ -136,4 +140,8 @@ def fingerprint(nthread: int = 1) -> Dict[str, str]:
     for name in sorted(AGENTS):
         out[f"torch/{name}"] = networks(name)
         out[f"learning/{name}"] = learning(name)
+        try:  # agent.fused=true, the cross-CPU mode's update, where the default optimizers have it
+            out[f"learning/{name}.fused"] = learning(name, extra={"fused": True})
+        except ConfigError:
+            pass
     return out

@@ -178,6 +178,40 @@ def fingerprint_parts(source: dict, here: dict) -> List[str]:
     return [k for k in sorted(set(fa) & set(fb)) if fa[k] != fb[k]]
 
 
+def rests_on(entry: str, config: Optional[dict]) -> bool:
+    """Whether a run of `config` (its .hydra/config.yaml as plain data; None: unknown, so every
+    entry counts) computes what fingerprint `entry` checks: the physics and scenarios always, an
+    agent's entries only for the agents it learns with, `learning/<agent>.fused` when fused."""
+    kind, _, what = entry.partition("/")
+    if config is None or kind not in ("torch", "learning"):
+        return True
+    attackers = config.get("agent") or {}
+    learners = [attackers]
+    away = (config.get("opponent") or {}).get("agent") or {}
+    if away:  # an away learner of the attackers' kind inherits their options (curriculum/away.py)
+        learners.append({**attackers, **away} if away.get("name", attackers.get("name")) == attackers.get("name")
+                        else away)
+    names = {a.get("name") for a in learners} if kind == "torch" else \
+        {f"{a.get('name')}.fused" if a.get("fused") else a.get("name") for a in learners}
+    return what in names
+
+
+def split_parts(parts, config: Optional[dict]):
+    """Fingerprint entries, sorted, as (those the run of `config` computes with, the others)."""
+    parts = sorted(parts)
+    return [p for p in parts if rests_on(p, config)], [p for p in parts if not rests_on(p, config)]
+
+
+def run_config(run_dir: Path) -> Optional[dict]:
+    """A run directory's saved config as plain data, or None when it has none readable."""
+    import yaml
+    try:
+        found = yaml.safe_load((Path(run_dir) / ".hydra" / "config.yaml").read_text())
+    except (OSError, yaml.YAMLError):
+        return None
+    return found if isinstance(found, dict) else None
+
+
 def unrecorded_parts(source: dict, here: dict) -> List[str]:
     """Fingerprint entries `here` has and `source` predates (it records none of them), sorted."""
     return sorted(set(here.get("fingerprint") or {}) - set(source.get("fingerprint") or {}))

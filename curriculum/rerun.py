@@ -5,8 +5,9 @@
 
 The saved `.hydra/config.yaml` is read as the run made it; options it predates get the value
 that reproduces it (experiment.INTRODUCED); `key=value` overrides apply on top (to run part of
-its length, for example). It runs into a new directory (default runs/rerun/<date>/<time>),
-so the published files are never touched; `rerun.json` there names the source.
+its length, for example). It runs into a new directory (default runs/rerun/<date>/<time>, with
+-2, -3 for further reruns started in the same second), so the published files are never
+touched; `rerun.json` there names the source.
 
 Before it starts, the rerun says what differs from the source's last sitting (provenance.json:
 commit, libraries, instruction sets, threads); at its end, whether its rows match the source's,
@@ -14,10 +15,11 @@ or the first row that differs and which fingerprint does (MuJoCo, torch, or neit
 """
 from __future__ import annotations
 
+import itertools
 import shlex
 import time
 from pathlib import Path
-from typing import List, Tuple
+from typing import List, Optional, Tuple
 
 import yaml
 from omegaconf import OmegaConf
@@ -30,8 +32,9 @@ from curriculum import provenance
 from curriculum.run_dir import RunDirError, read_rows, write_json
 
 
-def rerun_config(source: str, overrides: List[str]) -> Tuple[ExperimentConfig, Path]:
-    """The source run's config with `overrides` applied, and the directory to run it in."""
+def rerun_config(source: str, overrides: List[str]) -> Tuple[ExperimentConfig, Optional[Path]]:
+    """The source run's config with `overrides` applied, and the directory to run it in
+    (None: no hydra.run.dir= was given, so fresh_dir() names one once the config is valid)."""
     src = Path(source)
     if not src.is_dir():
         raise RunDirError(f"rerun={source}: no such run directory")
@@ -39,7 +42,7 @@ def rerun_config(source: str, overrides: List[str]) -> Tuple[ExperimentConfig, P
     if (src / CHECKPOINT).exists():  # the source's own record, checked as resume= checks it
         read_checkpoint(src / CHECKPOINT, f"rerun={source}")
     merged.trial = TrialConfig()  # a rerun is no trial: it never opens the storage its source names
-    out = Path(time.strftime("runs/rerun/%Y-%m-%d/%H-%M-%S"))
+    out = None
     for item in overrides:
         key, sep, text = item.partition("=")
         if not sep:
@@ -54,10 +57,25 @@ def rerun_config(source: str, overrides: List[str]) -> Tuple[ExperimentConfig, P
             OmegaConf.update(merged, key, yaml.safe_load(text), force_add=key.startswith("curriculum.stages."))
         except OmegaConfBaseException as e:
             raise ConfigError(f"rerun: {item}: {str(e).splitlines()[0]}") from None
-    if out.resolve() == src.resolve():
-        raise RunDirError(f"rerun: {out} is the run itself; give a new hydra.run.dir=")
-    check_unused(out)
+    if out is not None:
+        if out.resolve() == src.resolve():
+            raise RunDirError(f"rerun: {out} is the run itself; give a new hydra.run.dir=")
+        check_unused(out)
     return OmegaConf.to_object(merged), out
+
+
+def fresh_dir(root: Path = Path("runs/rerun")) -> Path:
+    """A new directory <root>/<date>/<time>, made here: a second rerun started in the same
+    second (two terminals, a script starting several) gets <time>-2, then -3, not the first's."""
+    stamp = root / time.strftime("%Y-%m-%d/%H-%M-%S")
+    stamp.parent.mkdir(parents=True, exist_ok=True)
+    for n in itertools.count(1):
+        out = stamp if n == 1 else stamp.with_name(f"{stamp.name}-{n}")
+        try:
+            out.mkdir()  # atomic: of two processes, one makes it and the other moves on
+            return out
+        except FileExistsError:
+            continue
 
 
 def check_unused(out: Path) -> None:
@@ -143,12 +161,13 @@ def after(source: Path, out: Path) -> List[str]:
     src, here = _last(source), _last(out)
     if src is None:
         return lines + ["rerun: the source records no provenance, so the cause cannot be named"]
-    parts = provenance.fingerprint_parts(src, here)
+    config = provenance.run_config(out)
+    parts, _ = provenance.split_parts(provenance.fingerprint_parts(src, here), config)
     if parts:
         lines.append(f"rerun: the fingerprints differ in {', '.join(parts)}: {components(parts)} computes "
                      "differently on this machine or library set")
         lines += kernel_settings(src, here, source)
-    elif unrecorded := provenance.unrecorded_parts(src, here):
+    elif unrecorded := provenance.split_parts(provenance.unrecorded_parts(src, here), config)[0]:
         lines.append(f"rerun: the fingerprint entries the source records agree, but it predates "
                      f"{', '.join(unrecorded)}: " + ("the code, or " if _code_differs(src, here) else "")
                      + "what those would see, differs")

@@ -26,7 +26,8 @@ LATER_KEYS = {"env.opponents": "still", "env.opponent_speed": 1.0, "eval.opponen
               "opponent.agent": {}, "opponent.reward": "zero_sum", "opponent.schedule": "simultaneous",
               "opponent.team_change": 1000, "opponent.latest_ratio": 1.0, "opponent.snapshot_every": 10,
               "opponent.window": 10, "opponent.sampler": "uniform", "opponent.elo_k": 16.0,
-              "opponent.anchors": [], "opponent.saved": None, "agent.fused": False}
+              "opponent.anchors": [], "opponent.saved": None, "agent.fused": False,
+              "sim.cross_cpu": False}
 LATER_SECTIONS = ("opponent",)  # sections added later: left out of a run's identity when empty
 
 

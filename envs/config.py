@@ -127,6 +127,9 @@ class SimConfig:
     # a new stage's environments start their first episode at random points of the time limit,
     # so episodes do not all end in the same step (lockstep rollouts, evaluations off the grid)
     stagger: bool = True
+    # the cross-CPU mode: MKL's cross-vendor branch (curriculum/kernels.py); with agent.fused=true
+    # a run's rows are the same on Intel and AMD CPUs (docs/reference/run.md, "Across machines")
+    cross_cpu: bool = False
 
 
 def validate_sim(cfg: SimConfig) -> SimConfig:

@@ -7,8 +7,10 @@ thread counts, with the kernel environment it was computed under (MKL_CBWR and t
 With RUN_DIR (a run directory that has provenance.json), the thread counts default to its last
 sitting's, and it says what differs from that sitting (commit, libraries, CPU, threads,
 environment) and which fingerprint entries differ: equal entries mean a rerun here computes
-what the run's machine computed, so its rows match on the same code. Exit status 0 when every
-entry is equal (or with no RUN_DIR), 1 when some differ, 2 on bad input.
+what the run's machine computed, so its rows match on the same code. Only the entries the run
+computes with count (its config's agents, `learning/<agent>.fused` when fused); others that
+differ are named aside. Exit status 0 when those are all equal (or with no RUN_DIR), 1 when
+some differ, 2 on bad input.
 """
 from __future__ import annotations
 
@@ -59,19 +61,26 @@ def main(argv=None) -> int:
     if source is None:
         return 0
     diffs = provenance.differences(source, here)
-    parts = provenance.fingerprint_parts(source, here)
+    config = provenance.run_config(a.run)
+    parts, others = provenance.split_parts(provenance.fingerprint_parts(source, here), config)
+    aside = f"; {', '.join(others)} also differ, which the run does not compute with" if others else ""
     print(f"against {a.run}'s last sitting ({source.get('time')}, {source.get('host')}, "
           f"{source.get('cpu', {}).get('model')}): " + ("; ".join(diffs) if diffs else "nothing else differs"))
     if not source.get("fingerprint"):
         print("fingerprint: that sitting records none, so nothing to compare it with")
         return 0
     if not parts:
-        unrecorded = provenance.unrecorded_parts(source, here)
-        print(f"fingerprint: all {len(set(here['fingerprint']) & set(source['fingerprint']))} entries equal: this "
-              "machine computes what the run's did (on its code, a rerun matches row for row)"
-              + (f"; the run's sitting predates {', '.join(unrecorded)}" if unrecorded else ""))
+        unrecorded, _ = provenance.split_parts(provenance.unrecorded_parts(source, here), config)
+        shared, _ = provenance.split_parts(set(here["fingerprint"]) & set(source["fingerprint"]), config)
+        if unrecorded:
+            print(f"fingerprint: the {len(shared)} entries the run's sitting records and computes with are equal, "
+                  f"but it predates {', '.join(unrecorded)}: whether {components(unrecorded)} agree is not known "
+                  f"from it (a rerun tells){aside}")
+        else:
+            print(f"fingerprint: all {len(shared)} entries the run computes with are equal: this machine computes "
+                  f"what the run's did (on its code, a rerun matches row for row){aside}")
         return 0
-    print(f"fingerprint: differs in {', '.join(parts)}: {components(parts)} computes differently here")
+    print(f"fingerprint: differs in {', '.join(parts)}: {components(parts)} computes differently here{aside}")
     return 1
 
 

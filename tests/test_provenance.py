@@ -34,7 +34,8 @@ def test_a_run_records_its_commit_libraries_machine_and_fingerprint(tiny):
     assert "avx2" in entry["cpu"]["flags"] or entry["cpu"]["machine"] != "x86_64"
     assert entry["threads"] == {"torch": 1, "torch_interop": torch.get_num_interop_threads(), "mujoco": 2}
     assert sorted(entry["fingerprint"]) == sorted(["physics/2v0", "episode/2v0", "physics/2v2", "episode/2v2",
-                                                   "torch/ppo", "torch/reinforce", "learning/ppo", "learning/reinforce"])
+                                                   "torch/ppo", "torch/reinforce", "learning/ppo", "learning/reinforce",
+                                                   "learning/ppo.fused"])
     summary = json.loads((tiny / "summary.json").read_text())["provenance"]
     assert summary["code"] == {k: v for k, v in entry["code"].items() if k != "diff"}
     assert summary["fingerprint"] == entry["fingerprint"]
@@ -63,35 +64,43 @@ def test_the_fingerprint_is_equal_in_two_processes_and_across_mujoco_threads_and
     first = fingerprint_cli("--json", "--threads", "1")
     assert first.returncode == 0, first.stderr[-2000:]
     printed = json.loads(first.stdout)
-    # a source whose last sitting computed the same but for torch/ppo: the second process, at
-    # two MuJoCo threads, must print the same fingerprint and name that entry alone
+    # a source (a REINFORCE run) whose last sitting computed the same but for torch/reinforce and
+    # PPO's entries: the second process, at two MuJoCo threads, must print the same fingerprint,
+    # blame the run's own agent, and name PPO's aside
     src = tmp_path / "source"
     shutil.copytree(tiny, src)
     record = json.loads((src / "provenance.json").read_text())
-    record["sittings"][-1]["fingerprint"] = {**printed, "torch/ppo": "0" * 16}
+    record["sittings"][-1]["fingerprint"] = {**printed, "torch/reinforce": "0" * 16, "learning/ppo": "0" * 16}
     (src / "provenance.json").write_text(json.dumps(record))
     second = fingerprint_cli(str(src), "--json", "--threads", "2", "--torch-threads", "1")
     assert second.returncode == 1, second.stderr[-2000:]
     lines = second.stdout.splitlines()
     assert json.loads(lines[0]) == printed
-    assert lines[-1] == "fingerprint: differs in torch/ppo: torch computes differently here"
+    assert lines[-1] == ("fingerprint: differs in torch/reinforce: torch computes differently here; "
+                         "learning/ppo also differ, which the run does not compute with")
     assert lines[1].startswith(f"against {src}'s last sitting (")
+    record["sittings"][-1]["fingerprint"]["torch/reinforce"] = printed["torch/reinforce"]  # PPO's alone: the same
+    (src / "provenance.json").write_text(json.dumps(record))
+    third = fingerprint_cli(str(src), "--threads", "2")
+    assert third.returncode == 0, third.stdout[-2000:]
+    assert third.stdout.splitlines()[-1].startswith("fingerprint: all 6 entries the run computes with are equal")
 
 
 def test_the_fingerprint_of_a_run_made_here_is_all_equal_and_bad_input_is_one_line(tiny, capsys, tmp_path):
     from results.fingerprint import main
     assert main([str(tiny)]) == 0
-    assert capsys.readouterr().out.splitlines()[-1].startswith("fingerprint: all 8 entries equal")
+    assert capsys.readouterr().out.splitlines()[-1].startswith("fingerprint: all 6 entries the run computes with")
     old = tmp_path / "old"  # made before the learning entries: the six it records are compared
     shutil.copytree(tiny, old)
     record = json.loads((old / "provenance.json").read_text())
-    for name in ("learning/ppo", "learning/reinforce"):
+    for name in ("learning/ppo", "learning/reinforce", "learning/ppo.fused"):
         del record["sittings"][-1]["fingerprint"][name]
     (old / "provenance.json").write_text(json.dumps(record))
     assert main([str(old)]) == 0
     last = capsys.readouterr().out.splitlines()[-1]
-    assert last.startswith("fingerprint: all 6 entries equal")
-    assert last.endswith("; the run's sitting predates learning/ppo, learning/reinforce")
+    assert last == ("fingerprint: the 5 entries the run's sitting records and computes with are equal, but it "
+                    "predates learning/reinforce: whether the learners' updates (torch and numpy) agree is not "
+                    "known from it (a rerun tells)")
     assert main([str(tiny / "missing")]) == 2
     assert capsys.readouterr().err == f"fingerprint: error: {tiny / 'missing'}: no such run directory\n"
     assert main([str(tiny), "--threads", "0"]) == 2
@@ -108,6 +117,21 @@ def test_the_fingerprint_sees_one_ulp_in_the_physics_or_in_a_weight():
     assert f.networks("reinforce") != f.networks("reinforce", nudge=True)
     assert f.learning("ppo") == f.learning("ppo") != f.learning("ppo", nudge=True)
     assert f.learning("reinforce") != f.learning("reinforce", nudge=True)
+    fused = f.learning("ppo", extra={"fused": True})
+    assert fused != f.learning("ppo") and fused != f.learning("ppo", nudge=True, extra={"fused": True})
+
+
+def test_a_runs_fingerprint_entries_are_those_of_the_agents_it_learns_with():
+    from curriculum.provenance import rests_on
+    ppo_fused = {"agent": {"name": "ppo", "fused": True}, "opponent": {"agent": {}}}
+    assert [e for e in ("physics/2v2", "torch/ppo", "learning/ppo", "learning/ppo.fused", "torch/reinforce")
+            if rests_on(e, ppo_fused)] == ["physics/2v2", "torch/ppo", "learning/ppo.fused"]
+    # an away learner of another kind brings its own entries; one of the same kind inherits fused
+    away = {"agent": {"name": "ppo", "fused": True}, "opponent": {"agent": {"name": "reinforce"}}}
+    assert rests_on("learning/reinforce", away) and rests_on("torch/reinforce", away)
+    same = {"agent": {"name": "ppo", "fused": True}, "opponent": {"agent": {"lr": 1e-4}}}
+    assert not rests_on("learning/ppo", same) and not rests_on("torch/reinforce", same)
+    assert rests_on("learning/reinforce", None)  # no config to read: every entry counts
 
 
 def test_rerun_says_what_differs_before_it_starts_and_that_the_rows_match(tiny, tmp_path):
@@ -143,7 +167,7 @@ def test_rerun_names_the_first_differing_row_and_the_fingerprint_that_differs(ti
     src = tmp_path / "source"
     copy_with_a_longer_episode(tiny, src, 3)
     record = json.loads((src / "provenance.json").read_text())
-    record["sittings"][-1]["fingerprint"]["torch/ppo"] = "0" * 16
+    record["sittings"][-1]["fingerprint"]["torch/reinforce"] = "0" * 16  # the run's agent's
     (src / "provenance.json").write_text(json.dumps(record))
     res = run([f"rerun={src}", f"hydra.run.dir={tmp_path / 'again'}"])
     assert res.returncode == 0, res.stderr[-2000:]
@@ -151,7 +175,7 @@ def test_rerun_names_the_first_differing_row_and_the_fingerprint_that_differs(ti
     assert lines[0] == "rerun: same code, libraries, instruction sets and threads as the source: its rows should match row for row"
     assert lines[1].startswith("rerun: row 3 (episode 3) is the first that differs (length 999 in the source, ")
     assert lines[1].endswith("1 of 8 rows differ")
-    assert lines[2] == ("rerun: the fingerprints differ in torch/ppo: torch computes differently on this machine "
+    assert lines[2] == ("rerun: the fingerprints differ in torch/reinforce: torch computes differently on this machine "
                         "or library set")
 
 
@@ -181,4 +205,49 @@ def test_rerun_whose_torch_differs_under_other_kernel_settings_gives_the_command
     record["sittings"][-1]["code"]["commit"] = "0" * 40
     (src / "provenance.json").write_text(json.dumps(record))
     assert after(src, out)[1] == ("rerun: the fingerprint entries the source records agree, but it predates "
-                                  "learning/ppo, learning/reinforce: the code, or what those would see, differs")
+                                  "learning/reinforce: the code, or what those would see, differs")
+
+
+def test_reruns_started_in_the_same_second_get_a_directory_each(tmp_path, monkeypatch):
+    from curriculum import rerun
+    monkeypatch.setattr(rerun.time, "strftime", lambda fmt: "2026-12-21/15-01-45")
+    made = [rerun.fresh_dir(tmp_path) for _ in range(3)]
+    assert [p.relative_to(tmp_path).as_posix() for p in made] == [
+        "2026-12-21/15-01-45", "2026-12-21/15-01-45-2", "2026-12-21/15-01-45-3"]
+    assert all(p.is_dir() and not any(p.iterdir()) for p in made)
+
+
+def test_the_cross_cpu_mode_sets_mkls_branch_before_the_run_computes(tmp_path):
+    out = tmp_path / "mode"
+    res = run(TINY_SINGLE + ["agent=ppo", "agent.fused=true", "sim.cross_cpu=true", f"hydra.run.dir={out}"],
+              env={"MKL_CBWR": ""})
+    assert res.returncode == 0, res.stderr[-2000:]
+    (entry,) = json.loads((out / "provenance.json").read_text())["sittings"]
+    assert entry["environment"]["MKL_CBWR"] == "COMPATIBLE"
+    # what MKL computed under it: the same torch digest as a process started with the variable set
+    # (on these CPUs MKL's default branch gives another, so a run that set it too late would fail)
+    compatible = json.loads(run(["results.fingerprint", "--json", "--threads", "2"], script="-m",
+                                env={"MKL_CBWR": "COMPATIBLE"}).stdout)
+    assert entry["fingerprint"]["torch/ppo"] == compatible["torch/ppo"]
+    assert entry["fingerprint"]["learning/ppo.fused"] == compatible["learning/ppo.fused"]
+    # bad input: one line each, exit 2, nothing written
+    res = run(TINY_SINGLE + ["agent=ppo", "sim.cross_cpu=true", f"hydra.run.dir={tmp_path / 'unfused'}"])
+    assert res.returncode == 2 and "sim.cross_cpu=true needs agent.fused=true" in res.stderr
+    res = run(TINY_SINGLE + ["agent=ppo", "agent.fused=true", "sim.cross_cpu=true",
+                             f"hydra.run.dir={tmp_path / 'avx2'}"], env={"MKL_CBWR": "AVX2"})
+    assert res.returncode == 2 and "but the environment sets MKL_CBWR=AVX2" in res.stderr
+    assert not (tmp_path / "unfused" / "metrics.csv").exists() and not (tmp_path / "avx2" / "metrics.csv").exists()
+
+
+def test_a_process_keeps_the_mkl_branch_its_first_run_set(monkeypatch):
+    from config_error import ConfigError
+    from curriculum import kernels
+    monkeypatch.delenv("MKL_CBWR", raising=False)
+    monkeypatch.setattr(kernels, "_first", None)
+    kernels.pin(False)
+    with pytest.raises(ConfigError, match="after a run in this process without it"):
+        kernels.pin(True)
+    monkeypatch.setattr(kernels, "_first", None)
+    kernels.pin(True)
+    assert kernels.os.environ["MKL_CBWR"] == "COMPATIBLE"
+    kernels.pin(False)  # a later run without the mode runs under it, and provenance records it

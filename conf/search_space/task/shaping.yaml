@@ -10,6 +10,11 @@ defaults:
   - override /agent: ppo
   - override /reward: progress
 
+# the cross-CPU mode (docs/reference/run.md, "Across machines"): a trial or validation run
+# resumed on another CPU kind, or rerun on one, computes the same rows
+sim: {cross_cpu: true}
+agent: {fused: true}
+
 curriculum:
   stages:
     train: {episodes: 5000}
