@@ -242,7 +242,8 @@ def test_the_cross_cpu_mode_sets_mkls_branch_before_the_run_computes(tmp_path):
 def test_a_process_keeps_the_mkl_branch_its_first_run_set(monkeypatch):
     from config_error import ConfigError
     from curriculum import kernels
-    monkeypatch.delenv("MKL_CBWR", raising=False)
+    # the process's own environment stays as it was: later tests start programs from it
+    monkeypatch.setattr(kernels.os, "environ", {k: v for k, v in kernels.os.environ.items() if k != "MKL_CBWR"})
     monkeypatch.setattr(kernels, "_first", None)
     kernels.pin(False)
     with pytest.raises(ConfigError, match="after a run in this process without it"):
