@@ -1,0 +1,10 @@
+- +experiment=paper_env2
+- agent=ppo
+- reward=shaped
+- seed=0
+- agent.fused=true
+- sim.cross_cpu=true
+- curriculum.stages.train.episodes=2000
+- sim.nthread=1
+- sim.torch_threads=1
+- progress=false
