@@ -9,7 +9,8 @@ sitting's, and it says what differs from that sitting (commit, libraries, CPU, t
 environment) and which fingerprint entries differ: equal entries mean a rerun here computes
 what the run's machine computed, so its rows match on the same code. Only the entries the run
 computes with count (its config's agents, `learning/<agent>.fused` when fused); others that
-differ are named aside. Exit status 0 when those are all equal (or with no RUN_DIR), 1 when
+differ are named aside. A run made in the cross-CPU mode (sim.cross_cpu=true) is compared in
+it: MKL_CBWR=COMPATIBLE is set here first, as the run set it. Exit status 0 when those are all equal (or with no RUN_DIR), 1 when
 some differ, 2 on bad input.
 """
 from __future__ import annotations
@@ -19,7 +20,9 @@ import json
 import sys
 from pathlib import Path
 
+from config_error import ConfigError
 from curriculum import provenance
+from curriculum.kernels import pin as pin_kernels
 from curriculum.rerun import components
 from curriculum.run_dir import RunDirError
 
@@ -31,7 +34,7 @@ def main(argv=None) -> int:
     p.add_argument("--torch-threads", type=int, help="torch threads (default: RUN_DIR's, else 1)")
     p.add_argument("--json", action="store_true", help="print the fingerprint as one JSON object")
     a = p.parse_args(argv)
-    source = None
+    source = config = None
     try:
         if a.run is not None:
             if not a.run.is_dir():
@@ -41,10 +44,13 @@ def main(argv=None) -> int:
                 raise RunDirError(f"{a.run} has no provenance.json (made before runs recorded it): "
                                   "nothing to compare with")
             source = sittings[-1]
+            config = provenance.run_config(a.run)
+            if ((config or {}).get("sim") or {}).get("cross_cpu"):
+                pin_kernels(True)  # as the run itself did, before anything here computes
         for name in ("threads", "torch_threads"):
             if getattr(a, name) is not None and getattr(a, name) < 1:
                 raise RunDirError(f"--{name.replace('_', '-')} {getattr(a, name)}: must be >= 1")
-    except RunDirError as e:
+    except (RunDirError, ConfigError) as e:
         print(f"fingerprint: error: {e}", file=sys.stderr)
         return 2
     threads = (source or {}).get("threads", {})
@@ -61,9 +67,9 @@ def main(argv=None) -> int:
     if source is None:
         return 0
     diffs = provenance.differences(source, here)
-    config = provenance.run_config(a.run)
     parts, others = provenance.split_parts(provenance.fingerprint_parts(source, here), config)
-    aside = f"; {', '.join(others)} also differ, which the run does not compute with" if others else ""
+    aside = (f"; {', '.join(others)} also differ{'s' if len(others) == 1 else ''}, which the run does not "
+             "compute with") if others else ""
     print(f"against {a.run}'s last sitting ({source.get('time')}, {source.get('host')}, "
           f"{source.get('cpu', {}).get('model')}): " + ("; ".join(diffs) if diffs else "nothing else differs"))
     if not source.get("fingerprint"):

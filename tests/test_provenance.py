@@ -77,7 +77,7 @@ def test_the_fingerprint_is_equal_in_two_processes_and_across_mujoco_threads_and
     lines = second.stdout.splitlines()
     assert json.loads(lines[0]) == printed
     assert lines[-1] == ("fingerprint: differs in torch/reinforce: torch computes differently here; "
-                         "learning/ppo also differ, which the run does not compute with")
+                         "learning/ppo also differs, which the run does not compute with")
     assert lines[1].startswith(f"against {src}'s last sitting (")
     record["sittings"][-1]["fingerprint"]["torch/reinforce"] = printed["torch/reinforce"]  # PPO's alone: the same
     (src / "provenance.json").write_text(json.dumps(record))
@@ -230,6 +230,10 @@ def test_the_cross_cpu_mode_sets_mkls_branch_before_the_run_computes(tmp_path):
                                 env={"MKL_CBWR": "COMPATIBLE"}).stdout)
     assert entry["fingerprint"]["torch/ppo"] == compatible["torch/ppo"]
     assert entry["fingerprint"]["learning/ppo.fused"] == compatible["learning/ppo.fused"]
+    # its fingerprint, checked from a process without the variable, is computed in the mode too
+    again = run(["results.fingerprint", str(out)], script="-m", env={"MKL_CBWR": ""})
+    assert again.returncode == 0, again.stdout[-2000:]
+    assert "entries the run computes with are equal" in again.stdout.splitlines()[-1]
     # bad input: one line each, exit 2, nothing written
     res = run(TINY_SINGLE + ["agent=ppo", "sim.cross_cpu=true", f"hydra.run.dir={tmp_path / 'unfused'}"])
     assert res.returncode == 2 and "sim.cross_cpu=true needs agent.fused=true" in res.stderr
