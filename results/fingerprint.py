@@ -10,8 +10,8 @@ environment) and which fingerprint entries differ: equal entries mean a rerun he
 what the run's machine computed, so its rows match on the same code. Only the entries the run
 computes with count (its config's agents, `learning/<agent>.fused` when fused); others that
 differ are named aside. A run made in the cross-CPU mode (sim.cross_cpu=true) is compared in
-it: MKL_CBWR=COMPATIBLE is set here first, as the run set it. Exit status 0 when those are all equal (or with no RUN_DIR), 1 when
-some differ, 2 on bad input.
+it: MKL_CBWR=COMPATIBLE is set here first, as the run set it. Exit status 0 when those are all
+equal (or with no RUN_DIR), 1 when some differ, 2 on bad input.
 """
 from __future__ import annotations
 
