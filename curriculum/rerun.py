@@ -114,8 +114,10 @@ def before(source: Path, here: dict) -> List[str]:
     lines = []
     hosts = {(s.get("cpu", {}).get("model"), tuple(s.get("cpu", {}).get("flags", []))) for s in sittings}
     if len(hosts) > 1:
+        mode = ((provenance.run_config(source) or {}).get("sim") or {}).get("cross_cpu")
         lines.append(f"rerun: the source ran in {len(sittings)} sittings on {len(hosts)} kinds of CPU; "
-                     "compared with its last")
+                     + ("in the cross-CPU mode, so they computed alike; " if mode else
+                        "each part computed on its own CPU's kernels; ") + "compared with its last")
     diffs = provenance.differences(sittings[-1], here)
     lines.append("rerun: same code, libraries, instruction sets and threads as the source: its rows should "
                  "match row for row" if not diffs else "rerun: differs from the source in: " + "; ".join(diffs))

@@ -256,3 +256,22 @@ def test_a_process_keeps_the_mkl_branch_its_first_run_set(monkeypatch):
     kernels.pin(True)
     assert kernels.os.environ["MKL_CBWR"] == "COMPATIBLE"
     kernels.pin(False)  # a later run without the mode runs under it, and provenance records it
+
+
+def test_rerun_says_when_the_source_moved_between_kinds_of_cpu_and_whether_it_was_in_the_mode(tiny, tmp_path):
+    from curriculum.rerun import before
+    src = tmp_path / "moved"
+    shutil.copytree(tiny, src)
+    record = json.loads((src / "provenance.json").read_text())
+    here = record["sittings"][-1]
+    other = json.loads(json.dumps(here))
+    other["cpu"]["flags"] = [f for f in other["cpu"]["flags"] if not f.startswith("avx512")] + ["sse4a"]
+    record["sittings"] = [other, here]  # began on another CPU kind, resumed on this one
+    (src / "provenance.json").write_text(json.dumps(record))
+    assert before(src, here)[0] == ("rerun: the source ran in 2 sittings on 2 kinds of CPU; each part computed "
+                                    "on its own CPU's kernels; compared with its last")
+    config = src / ".hydra" / "config.yaml"
+    config.write_text(config.read_text().replace("cross_cpu: false", "cross_cpu: true"))
+    assert "cross_cpu: true" in config.read_text()
+    assert before(src, here)[0] == ("rerun: the source ran in 2 sittings on 2 kinds of CPU; in the cross-CPU "
+                                    "mode, so they computed alike; compared with its last")
