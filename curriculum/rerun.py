@@ -114,7 +114,7 @@ def before(source: Path, here: dict) -> List[str]:
     lines = []
     hosts = {(s.get("cpu", {}).get("model"), tuple(s.get("cpu", {}).get("flags", []))) for s in sittings}
     if len(hosts) > 1:
-        mode = ((provenance.run_config(source) or {}).get("sim") or {}).get("cross_cpu")
+        mode = provenance.made_cross_cpu(provenance.run_config(source))
         lines.append(f"rerun: the source ran in {len(sittings)} sittings on {len(hosts)} kinds of CPU; "
                      + ("in the cross-CPU mode, so they computed alike; " if mode else
                         "each part computed on its own CPU's kernels; ") + "compared with its last")

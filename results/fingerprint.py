@@ -45,7 +45,7 @@ def main(argv=None) -> int:
                                   "nothing to compare with")
             source = sittings[-1]
             config = provenance.run_config(a.run)
-            if ((config or {}).get("sim") or {}).get("cross_cpu"):
+            if provenance.made_cross_cpu(config):
                 pin_kernels(True)  # as the run itself did, before anything here computes
         for name in ("threads", "torch_threads"):
             if getattr(a, name) is not None and getattr(a, name) < 1:
