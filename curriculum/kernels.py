@@ -32,3 +32,17 @@ def pin(cross_cpu: bool) -> None:
         raise ConfigError("sim.cross_cpu=true after a run in this process without it: MKL reads MKL_CBWR once, "
                           "at its first call; run the two in separate processes (separate commands, or "
                           "hydra/launcher=joblib)")
+
+
+def made_cross_cpu(config) -> bool:
+    """Whether a run of `config` (its saved config as plain data or a DictConfig; None: unknown)
+    ran in the cross-CPU mode."""
+    return bool(((config or {}).get("sim") or {}).get("cross_cpu"))
+
+
+def pin_for_runs(configs) -> None:
+    """Before playing finished runs' policies (results.probe, results.crossplay): the mode when
+    any of them was made in it, so their forward passes compute alike on every CPU kind, as their
+    runs did; otherwise MKL's branch is left as the environment sets it."""
+    if any(made_cross_cpu(c) for c in configs):
+        pin(True)

@@ -202,11 +202,6 @@ def split_parts(parts, config: Optional[dict]):
     return [p for p in parts if rests_on(p, config)], [p for p in parts if not rests_on(p, config)]
 
 
-def made_cross_cpu(config: Optional[dict]) -> bool:
-    """Whether a run of `config` (run_config's) ran in the cross-CPU mode (sim.cross_cpu)."""
-    return bool(((config or {}).get("sim") or {}).get("cross_cpu"))
-
-
 def run_config(run_dir: Path) -> Optional[dict]:
     """A run directory's saved config as plain data, or None when it has none readable."""
     import yaml

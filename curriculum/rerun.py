@@ -29,6 +29,7 @@ from config_error import ConfigError
 from curriculum.checkpoint import CHECKPOINT, read as read_checkpoint
 from curriculum.experiment import ExperimentConfig, TrialConfig, saved_node
 from curriculum import provenance
+from curriculum.kernels import made_cross_cpu
 from curriculum.run_dir import RunDirError, read_rows, write_json
 
 
@@ -114,7 +115,7 @@ def before(source: Path, here: dict) -> List[str]:
     lines = []
     hosts = {(s.get("cpu", {}).get("model"), tuple(s.get("cpu", {}).get("flags", []))) for s in sittings}
     if len(hosts) > 1:
-        mode = provenance.made_cross_cpu(provenance.run_config(source))
+        mode = made_cross_cpu(provenance.run_config(source))
         lines.append(f"rerun: the source ran in {len(sittings)} sittings on {len(hosts)} kinds of CPU; "
                      + ("in the cross-CPU mode, so they computed alike; " if mode else
                         "each part computed on its own CPU's kernels; ") + "compared with its last")

@@ -164,6 +164,8 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     from config_error import ConfigError
     from curriculum.evaluation import saved_policy
+    from curriculum.kernels import pin_for_runs
+    from curriculum.provenance import run_config
     from curriculum.run_dir import RunDirError
     try:
         if args.episodes < 1:
@@ -177,6 +179,8 @@ def main(argv=None) -> int:
         label_conditions(runs)
         runs.sort(key=lambda r: (r.condition, r.config.get("seed")))
         groups = defender_groups(args.defenders)
+        learned = [member[1] for members in groups.values() for member in members if member[0] == "learned"]
+        pin_for_runs([r.config for r in runs] + [run_config(path) for path in learned])
         pairs, cache, players = [], {}, []
         for r in runs:  # players (row, id, run, config, policy): each run's attackers, then the scripted ones
             cfg, _, agent = saved_policy(r.path, defenders=0, opponents="still")  # once per attacker run

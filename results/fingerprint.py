@@ -22,7 +22,7 @@ from pathlib import Path
 
 from config_error import ConfigError
 from curriculum import provenance
-from curriculum.kernels import pin as pin_kernels
+from curriculum.kernels import made_cross_cpu, pin as pin_kernels
 from curriculum.rerun import components
 from curriculum.run_dir import RunDirError
 
@@ -45,7 +45,7 @@ def main(argv=None) -> int:
                                   "nothing to compare with")
             source = sittings[-1]
             config = provenance.run_config(a.run)
-            if provenance.made_cross_cpu(config):
+            if made_cross_cpu(config):
                 pin_kernels(True)  # as the run itself did, before anything here computes
         for name in ("threads", "torch_threads"):
             if getattr(a, name) is not None and getattr(a, name) < 1:

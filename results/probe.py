@@ -69,6 +69,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, help="also write one row per run to this CSV file")
     args = p.parse_args(argv)
     from config_error import ConfigError
+    from curriculum.kernels import pin_for_runs
     from curriculum.run_dir import RunDirError
     try:
         if args.episodes < 1:
@@ -90,6 +91,7 @@ def main(argv=None) -> int:
         if args.paired:  # refused before any episode is played
             for c in conditions:
                 seed_pairs(groups[c], groups[base])
+        pin_for_runs(r.config for r in done)
         rows = []
         for r in done:
             row = probe_run(r.path, args.defenders, args.episodes, args.seed, opponents, args.opponent_speed)

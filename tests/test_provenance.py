@@ -275,3 +275,13 @@ def test_rerun_says_when_the_source_moved_between_kinds_of_cpu_and_whether_it_wa
     assert "cross_cpu: true" in config.read_text()
     assert before(src, here)[0] == ("rerun: the source ran in 2 sittings on 2 kinds of CPU; in the cross-CPU "
                                     "mode, so they computed alike; compared with its last")
+
+
+def test_playing_finished_runs_pins_the_mode_when_one_of_them_was_made_in_it(monkeypatch):
+    from curriculum import kernels
+    for configs, pinned in (([{"sim": {"cross_cpu": False}}, None], False),
+                            ([{"sim": {"cross_cpu": False}}, {"sim": {"cross_cpu": True}}], True)):
+        monkeypatch.setattr(kernels.os, "environ", {})
+        monkeypatch.setattr(kernels, "_first", None)
+        kernels.pin_for_runs(configs)
+        assert (kernels.os.environ.get("MKL_CBWR") == "COMPATIBLE") is pinned
