@@ -62,12 +62,18 @@ class OpponentConfig:
     saved: Optional[str] = None  # the finished self-play run whose defenders play tasks of opponent `saved`
 
 
-def away_agent_config(attackers: Dict[str, Any], away: Dict[str, Any]):
-    """The away learner's typed agent config (ConfigError names a bad key as opponent.agent.*)."""
+def away_agent_keys(attackers: Dict[str, Any], away: Dict[str, Any]) -> Dict[str, Any]:
+    """The away learner's agent keys: its own over the attackers' when it is the same kind of
+    learner (no name, or theirs), else its own alone."""
     attackers, away = dict(attackers or {}), dict(away or {})
     same = away.get("name", attackers.get("name")) == attackers.get("name")
+    return {**attackers, **away} if same else away
+
+
+def away_agent_config(attackers: Dict[str, Any], away: Dict[str, Any]):
+    """The away learner's typed agent config (ConfigError names a bad key as opponent.agent.*)."""
     try:
-        return agent_config({**attackers, **away} if same else away)
+        return agent_config(away_agent_keys(attackers, away))
     except ConfigError as e:
         raise ConfigError(str(e).replace("agent.", "opponent.agent.", 1)) from None
 

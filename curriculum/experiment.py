@@ -80,7 +80,7 @@ def register_schema() -> None:
 def validate(cfg: ExperimentConfig) -> ExperimentConfig:
     validate_env(cfg.env)
     validate_sim(cfg.sim)
-    agent_config(cfg.agent)
+    attackers = agent_config(cfg.agent)
     validate_opponent(cfg.opponent)
     validate_logger(cfg.logger)
     validate_curriculum(cfg.curriculum, cfg.env)
@@ -91,7 +91,7 @@ def validate(cfg: ExperimentConfig) -> ExperimentConfig:
                           "then needs one network for any number of them (opponent.agent.shared_policy true, "
                           "no centralized_critic)")
     if cfg.sim.cross_cpu:
-        for key, agent in (("agent", agent_config(cfg.agent)), ("opponent.agent", away if cfg.opponent.agent else None)):
+        for key, agent in (("agent", attackers), ("opponent.agent", away if cfg.opponent.agent else None)):
             if agent is not None and not agent.fused:
                 raise ConfigError(f"sim.cross_cpu=true needs {key}.fused=true: the unfused optimizers take "
                                   "their square roots from instructions each CPU maker approximates its own way")

@@ -21,7 +21,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import List, Optional
 
-from curriculum.run_dir import JSON_BYTES, RunDirError, inside, write_json
+from curriculum.run_dir import CONFIG_BYTES, JSON_BYTES, RunDirError, inside, write_json
 
 ROOT = Path(__file__).resolve().parents[1]
 FILE = "provenance.json"
@@ -185,12 +185,10 @@ def rests_on(entry: str, config: Optional[dict]) -> bool:
     kind, _, what = entry.partition("/")
     if config is None or kind not in ("torch", "learning"):
         return True
+    from curriculum.away import away_agent_keys
     attackers = config.get("agent") or {}
-    learners = [attackers]
     away = (config.get("opponent") or {}).get("agent") or {}
-    if away:  # an away learner of the attackers' kind inherits their options (curriculum/away.py)
-        learners.append({**attackers, **away} if away.get("name", attackers.get("name")) == attackers.get("name")
-                        else away)
+    learners = [attackers, away_agent_keys(attackers, away)] if away else [attackers]
     names = {a.get("name") for a in learners} if kind == "torch" else \
         {f"{a.get('name')}.fused" if a.get("fused") else a.get("name") for a in learners}
     return what in names
@@ -203,13 +201,16 @@ def split_parts(parts, config: Optional[dict]):
 
 
 def run_config(run_dir: Path) -> Optional[dict]:
-    """A run directory's saved config as plain data, or None when it has none readable."""
-    import yaml
+    """A run directory's saved config as plain data, read under the same guards as every other
+    file of a shared run (run_dir.inside), or None when it has none readable."""
+    from omegaconf import OmegaConf
+
+    from curriculum.experiment import load_yaml
+    path = Path(run_dir) / ".hydra" / "config.yaml"
     try:
-        found = yaml.safe_load((Path(run_dir) / ".hydra" / "config.yaml").read_text())
-    except (OSError, yaml.YAMLError):
+        return OmegaConf.to_container(load_yaml(inside(path, run_dir, str(run_dir), CONFIG_BYTES), str(run_dir)))
+    except RunDirError:
         return None
-    return found if isinstance(found, dict) else None
 
 
 def unrecorded_parts(source: dict, here: dict) -> List[str]:
