@@ -25,10 +25,7 @@ from pathlib import Path
 
 def read_storage(storage: str, url: bool):
     """The study storage to read: an RDB URL, a journal file, or a published optuna.journal.gz
-    (unpacked into a temporary directory). Only read: nothing is written to it."""
-    import gzip
-    import tempfile
-
+    (held in memory, so no unpacked copy is left behind). Only read: nothing is written to it."""
     import optuna
     from optuna.storages.journal import JournalFileBackend
     from config_error import ConfigError
@@ -38,10 +35,28 @@ def read_storage(storage: str, url: bool):
         except Exception as e:  # a bad URL, a missing driver, no server: sqlalchemy raises several types
             raise ConfigError(f"{storage}: cannot open the database ({type(e).__name__})") from None
     if storage.endswith(".gz"):
-        out = Path(tempfile.mkdtemp(prefix="optuna_report_")) / "optuna.journal"
-        out.write_bytes(gzip.decompress(Path(storage).read_bytes()))
-        storage = str(out)
+        return optuna.storages.JournalStorage(published_journal(Path(storage)))
     return optuna.storages.JournalStorage(JournalFileBackend(storage))
+
+
+def published_journal(path: Path):
+    """A journal backend over a published optuna.journal.gz, in memory: a journal file is one JSON
+    log a line, and Optuna replays them in order."""
+    import gzip
+    import json
+
+    from optuna.storages.journal import BaseJournalBackend
+
+    class Published(BaseJournalBackend):
+        def __init__(self):
+            self.logs = [json.loads(line) for line in gzip.decompress(path.read_bytes()).decode().splitlines() if line]
+
+        def read_logs(self, log_number_from):
+            return self.logs[log_number_from:]
+
+        def append_logs(self, logs):  # a reader's own writes (none today) stay in this process
+            self.logs.extend(logs)
+    return Published()
 
 
 def load_study(storage: str, name=None):

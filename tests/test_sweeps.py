@@ -493,9 +493,13 @@ def test_the_hyperband_preset_prunes_trials_whose_evaluations_trail_at_its_rungs
     assert len(trials(tmp_path / "sweep" / "optuna.journal", "stage_lengths_hyperband")) == 2
 
 
-def test_the_optuna_report_draws_optunas_figures_and_lists_the_best_trials_from_a_published_journal(tmp_path):
+def test_the_optuna_report_draws_optunas_figures_and_lists_the_best_trials_from_a_published_journal(tmp_path,
+                                                                                                     monkeypatch):
     """A sweep's study (a real journal storage), published with results.publish, read back."""
     import gzip
+    import tempfile
+
+    from results.optuna_report import load_study
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     sweep = tmp_path / "sweep"
     study = optuna.create_study(study_name="demo", direction="maximize",
@@ -509,6 +513,11 @@ def test_the_optuna_report_draws_optunas_figures_and_lists_the_best_trials_from_
     journal = tmp_path / "pub" / "optuna.journal.gz"
     assert gzip.decompress(journal.read_bytes()) == (sweep / "optuna.journal").read_bytes()
     assert (tmp_path / "pub" / "optuna_best.json").exists()
+    scratch = tmp_path / "tmp"  # the published journal is read where it lies: no unpacked copy left behind
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    assert [t.params for t in load_study(str(journal)).trials] == [t.params for t in study.trials]
+    assert not list(scratch.iterdir())
     out = tmp_path / "report"
     res = run(["results.optuna_report", str(journal), "--top", "3", "--out", str(out)], script="-m")
     assert res.returncode == 0, res.stderr[-2000:]
