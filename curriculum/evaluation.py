@@ -74,7 +74,7 @@ def panel(cfg) -> list:
     return out
 
 
-def _saved_run_config(run_dir: Path):
+def saved_run_config(run_dir: Path):
     """A run directory's validated config; RunDirError when there is no such directory."""
     from curriculum.experiment import saved_config, validate
     from curriculum.run_dir import RunDirError
@@ -107,7 +107,7 @@ def saved_policy(run_dir: Path, checkpoint: Path = None, defenders: int = None, 
     from opponents import resolve
 
     run_dir = Path(run_dir)
-    cfg = _saved_run_config(run_dir)
+    cfg = saved_run_config(run_dir)
     if checkpoint is None:
         state = _last_checkpoint(run_dir, cfg, ", or give a checkpoint")
     else:
@@ -132,6 +132,15 @@ def saved_policy(run_dir: Path, checkpoint: Path = None, defenders: int = None, 
     return cfg, env, agent
 
 
+NO_LEARNED = "no stage of its curriculum has learned defenders (opponent 'learn')"
+
+
+def learned_defenders(cfg) -> int:
+    """How many defenders a run's away learner plays at most (0: its defenders never learn)."""
+    from curriculum.stages import learned_counts
+    return max(learned_counts(cfg.curriculum, cfg.env))
+
+
 def saved_defenders(run_dir: Path):
     """A finished self-play run's defenders: (its config, how many defenders its away learner
     plays, the away agent with its last weights). RunDirError or ConfigError with one line."""
@@ -139,14 +148,13 @@ def saved_defenders(run_dir: Path):
     from config_error import ConfigError
     from curriculum.away import away_agent_config
     from curriculum.run_dir import RunDirError
-    from curriculum.stages import learned_counts
     from envs import layout
 
     run_dir = Path(run_dir)
-    cfg = _saved_run_config(run_dir)
-    count = max(learned_counts(cfg.curriculum, cfg.env))
+    cfg = saved_run_config(run_dir)
+    count = learned_defenders(cfg)
     if not count:
-        raise ConfigError(f"{run_dir}: no stage of its curriculum has learned defenders (opponent 'learn')")
+        raise ConfigError(f"{run_dir}: {NO_LEARNED}")
     state = _last_checkpoint(run_dir, cfg)
     if "away" not in state:
         raise RunDirError(f"{run_dir}: its checkpoint holds no away learner")

@@ -8,8 +8,8 @@ Rows are the attacker runs' conditions (as compare.py labels them; the runs unde
 (`relay`, `relay@0.5`: opponents/attackers.py), which plays every attacker run's final task
 from that run's episode starts, so its row reads the defenders against an attacker that never
 learned, over the same starts and as many runs. Columns are defender groups: a directory's
-finished self-play runs (opponent=learn; their away learner's last weights), grouped by
-condition, or a scripted setting written as `name`, `name@speed` or `a+b@speed` (`still`,
+finished self-play runs (opponent=learn; their away learner's last weights; its other runs left
+out, with a line saying so), grouped by condition, or a scripted setting written as `name`, `name@speed` or `a+b@speed` (`still`,
 `chase@0.5`, `keeper+chase@1`, the labels eval.csv's panel columns use). Every attacker run plays
 --episodes fresh episodes against every member of every group on its own final task with that
 group's defenders, with its evaluation's action rule (`eval.greedy`); the defenders act alike.
@@ -61,6 +61,7 @@ def scripted(text: str) -> dict:
 
 def defender_groups(entries) -> dict:
     """group name -> members, each ("scripted", env keys) or ("learned", run path)."""
+    from curriculum.evaluation import NO_LEARNED, saved_run_config, learned_defenders
     from opponents import OPPONENTS
     groups = {}
     for entry in entries:
@@ -68,6 +69,14 @@ def defender_groups(entries) -> dict:
             runs = [r for r in find_runs([entry]) if r.status == "finished"]
             if not runs:
                 raise CompareError(f"--defenders {entry}: no finished runs in it")
+            learned = [r for r in runs if learned_defenders(saved_run_config(r.path))]
+            if not learned:  # a run given by itself, or a study of none
+                why = NO_LEARNED if len(runs) == 1 else "none of its finished runs has learned defenders"
+                raise CompareError(f"--defenders {entry}: {why}")
+            if len(learned) < len(runs):  # a study's other conditions (against cones, scripted): attackers only
+                print(f"--defenders {entry}: {len(runs) - len(learned)} of its {len(runs)} finished runs have no "
+                      f"learned defenders and are left out", file=sys.stderr)
+            runs = learned
             label_conditions(runs)
             for r in runs:
                 name = Path(entry).name if r.condition == "all runs" else r.condition

@@ -3,6 +3,7 @@ cluster stopped mid-study then started again continues the study from its checkp
 import csv
 import hashlib
 import os
+import shutil
 import socket
 import subprocess
 import sys
@@ -46,6 +47,7 @@ def cluster(tmp_path):
     start()
     yield f"127.0.0.1:{port}", start, stop
     stop()
+    shutil.rmtree(temp, ignore_errors=True)  # ray stop leaves its session files behind
 
 
 def on_ray(address):

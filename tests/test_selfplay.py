@@ -380,6 +380,12 @@ def test_crossplay_plays_every_attacker_run_against_every_defender_member_and_re
     table = (out / "crossplay.md").read_text()
     assert "| attackers | runs | sp | still | keeper+chase@0.5 | mean |" in table and "| relay (scripted) | 2 |" in table
     assert (out / "crossplay.png").stat().st_size > 1000
+    # a study's directory as defenders: its self-play runs play, the run against cones is left out, said
+    res = run(["results.crossplay", "--attackers", str(finished / "still"), "--defenders", str(finished),
+               "--episodes", "1", "--out", str(tmp_path / "study")], script="-m")
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert {p["defender"] for p in rows(tmp_path / "study" / "crossplay_pairs.csv")} == {str(sp / "0"), str(sp / "1")}
+    assert "1 of its 3 finished runs have no learned defenders and are left out" in res.stderr
     still = finished / "still"
     for bad, needle in ((["--defenders", str(still)], "no stage of its curriculum has learned defenders"),
                         (["--defenders", "kicker@1"], "'kicker' is neither a directory nor a scripted opponent"),
