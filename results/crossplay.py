@@ -18,13 +18,17 @@ starts. A cell is the attackers' success: per attacker run, the mean over the gr
 then the mean over the row's runs with a 95% bootstrap CI over them (seeds).
 
 Printed as Markdown; with --out DIR also crossplay.md, crossplay.csv (one row per cell),
-crossplay_pairs.csv (one row per attacker run and defender member) and crossplay.png (a heat map).
+crossplay_pairs.csv (one row per attacker run and defender member, written as each pair ends) and
+crossplay.png (a heat map). A study's matrix is long (an hour or more, estimated), so --resume
+continues one that stopped: the pairs DIR's crossplay_pairs.csv holds for the same --episodes and
+--seed are read back, not played again (every run is finished, so a pair's result does not change).
 Every run needs its checkpoints/last.pt (a published copy has none: use the study's own run
 directories, or restore a study published with --resumable, whose store keeps finished runs' policies).
 """
 from __future__ import annotations
 
 import argparse
+import csv
 import dataclasses
 import os
 import sys
@@ -39,7 +43,28 @@ from results.load import find_runs, label_conditions, write_csv  # noqa: E402
 from results.stats import bootstrap_ci  # noqa: E402
 
 CELL_COLUMNS = ["attackers", "defenders", "success", "ci_low", "ci_high", "attacker_runs", "defender_members", "episodes"]
-PAIR_COLUMNS = ["attackers", "attacker_run", "seed", "defenders", "defender", "episodes", "success_rate"]
+PAIR_COLUMNS = ["attackers", "attacker_run", "seed", "defenders", "defender", "episodes", "crossplay_seed",
+                "success_rate"]
+
+
+def played_pairs(path: Path, episodes: int, seed: int) -> dict:
+    """(attacker_run, defender) -> success rate of the pairs an earlier crossplay wrote to path with
+    these --episodes and --seed (--resume); a line a stop cut short is left out."""
+    if not path.exists():
+        return {}
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        if reader.fieldnames != PAIR_COLUMNS:
+            raise CompareError(f"{path}: its columns are not crossplay's ({', '.join(PAIR_COLUMNS)}); "
+                               "give another --out, or leave out --resume")
+        out = {}
+        for r in reader:
+            try:
+                if r["episodes"] == str(episodes) and r["crossplay_seed"] == str(seed):
+                    out[r["attacker_run"], r["defender"]] = float(r["success_rate"])
+            except (TypeError, ValueError):  # a half-written last line
+                pass
+        return out
 
 
 def at_speed(text: str, flag: str):
@@ -170,6 +195,8 @@ def main(argv=None) -> int:
     p.add_argument("--episodes", type=int, default=32, help="episodes per attacker run and defender member (32)")
     p.add_argument("--seed", type=int, default=0, help="changes every run's episode starts (0)")
     p.add_argument("--out", type=Path, help="a directory for crossplay.md, .csv, _pairs.csv and .png")
+    p.add_argument("--resume", action="store_true",
+                   help="read back the pairs --out's crossplay_pairs.csv holds for these --episodes and --seed")
     args = p.parse_args(argv)
     from config_error import ConfigError
     from curriculum.evaluation import saved_policy
@@ -179,6 +206,10 @@ def main(argv=None) -> int:
     try:
         if args.episodes < 1:
             raise ConfigError(f"--episodes {args.episodes}: must be >= 1")
+        if args.resume and not args.out:
+            raise ConfigError("--resume continues the crossplay_pairs.csv of an --out directory: give --out")
+        log = args.out / "crossplay_pairs.csv" if args.out else None
+        done = played_pairs(log, args.episodes, args.seed) if args.resume else {}
         dirs, scripted_rows = attacker_entries(args.attackers)
         runs = [r for r in find_runs(dirs) if r.status == "finished"] if dirs else []
         if not runs:
@@ -190,21 +221,42 @@ def main(argv=None) -> int:
         groups = defender_groups(args.defenders)
         learned = [member[1] for members in groups.values() for member in members if member[0] == "learned"]
         pin_for_runs([r.config for r in runs] + [run_config(path) for path in learned])
-        pairs, cache, players = [], {}, []
+        pairs, cache, players, reused = [], {}, [], 0
         for r in runs:  # players (row, id, run, config, policy): each run's attackers, then the scripted ones
             cfg, _, agent = saved_policy(r.path, defenders=0, opponents="still")  # once per attacker run
             players.append((r.condition, str(r.path), r, cfg, agent))
         players += [(row, f"{label} on {r.path}", r, cfg, make(cfg)) for row, label, make in scripted_rows
                     for _, _, r, cfg, _ in list(players)]
+        if log:  # each pair as it ends: a stopped matrix continues with --resume
+            log.parent.mkdir(parents=True, exist_ok=True)
+            fresh = not (args.resume and log.exists())
+            # a stop mid-line: the next row on a line of its own
+            cut = not fresh and not log.read_bytes().endswith(b"\n")
+            f = open(log, "w" if fresh else "a", newline="")
+            writer = csv.DictWriter(f, fieldnames=PAIR_COLUMNS)
+            if fresh:
+                writer.writeheader()
+            elif cut:
+                f.write("\n")
         for row, who, r, cfg, agent in players:
             for name, members in groups.items():
                 for member in members:
-                    rate = play(r.path, (cfg, agent), member, args.episodes, args.seed, cache)
-                    pairs.append({"attackers": row, "attacker_run": who, "seed": r.config.get("seed"),
-                                  "defenders": name, "defender": str(member[1]) if member[0] == "learned" else name,
-                                  "episodes": args.episodes, "success_rate": rate})
+                    defender = str(member[1]) if member[0] == "learned" else name
+                    pair = {"attackers": row, "attacker_run": who, "seed": r.config.get("seed"), "defenders": name,
+                            "defender": defender, "episodes": args.episodes, "crossplay_seed": args.seed}
+                    if (who, defender) in done:
+                        pairs.append({**pair, "success_rate": done[who, defender]})
+                        reused += 1
+                        continue
+                    pairs.append({**pair, "success_rate": play(r.path, (cfg, agent), member, args.episodes,
+                                                               args.seed, cache)})
+                    if log:
+                        writer.writerow(pairs[-1])
+                        f.flush()
                 print(f"{who if row != r.condition else r.path.name} vs {name}: "
                       f"{np.mean([q['success_rate'] for q in pairs[-len(members):]]):.3f}", file=sys.stderr)
+        if args.resume:
+            print(f"crossplay: {reused} of {len(pairs)} pairs read back from {log}", file=sys.stderr)
     except (CompareError, ConfigError, RunDirError) as e:
         print(f"crossplay: error: {e}", file=sys.stderr)
         return 2
@@ -230,7 +282,9 @@ def main(argv=None) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "crossplay.md").write_text(text)
         write_csv(args.out / "crossplay.csv", CELL_COLUMNS, cells)
-        write_csv(args.out / "crossplay_pairs.csv", PAIR_COLUMNS, pairs)
+        f.close()  # rewritten in the matrix's order, without pairs of another --episodes or --seed
+        write_csv(log.with_name(log.name + ".tmp"), PAIR_COLUMNS, pairs)
+        os.replace(log.with_name(log.name + ".tmp"), log)
         heat_map(cells, rows, cols, args.out / "crossplay.png")
     return 0
 

@@ -380,6 +380,17 @@ def test_crossplay_plays_every_attacker_run_against_every_defender_member_and_re
     table = (out / "crossplay.md").read_text()
     assert "| attackers | runs | sp | still | keeper+chase@0.5 | mean |" in table and "| relay (scripted) | 2 |" in table
     assert (out / "crossplay.png").stat().st_size > 1000
+    # --resume after a stop: the pairs held for these --episodes are read back, the others played again
+    lines = (out / "crossplay_pairs.csv").read_text().splitlines()
+    lines[1] = lines[1].rsplit(",", 1)[0] + ",0.125"  # read back, not played: it stays
+    lines[2] = lines[2].replace(",3,0,", ",99,0,")  # played with other --episodes: played again
+    (out / "crossplay_pairs.csv").write_text("\n".join(lines[:-1]) + "\n" + lines[-1][:9])  # the last cut short
+    res = run(["results.crossplay", "--attackers", str(sp), "relay", "--defenders", str(sp), "still", "keeper+chase@0.5",
+               "--episodes", "3", "--out", str(out), "--resume"], script="-m")
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "14 of 16 pairs read back" in res.stderr
+    again = rows(out / "crossplay_pairs.csv")
+    assert again[0] == {**pairs[0], "success_rate": "0.125"} and again[1:] == pairs[1:]  # played again alike
     # a study's directory as defenders: its self-play runs play, the run against cones is left out, said
     res = run(["results.crossplay", "--attackers", str(finished / "still"), "--defenders", str(finished),
                "--episodes", "1", "--out", str(tmp_path / "study")], script="-m")
@@ -391,6 +402,7 @@ def test_crossplay_plays_every_attacker_run_against_every_defender_member_and_re
                         (["--defenders", "kicker@1"], "'kicker' is neither a directory nor a scripted opponent"),
                         (["--defenders", "chase@fast"], "the speed after @ must be a number"),
                         (["--defenders", "chase", "--episodes", "0"], "--episodes 0: must be >= 1"),
+                        (["--defenders", "chase", "--resume"], "--resume continues the crossplay_pairs.csv of an --out"),
                         (["relay@2", "--defenders", "chase"], "--attackers relay@2.speed=2.0: must be a number in [0, 1]"),
                         (["dribbler", "--defenders", "chase"], "--attackers dribbler: neither a directory nor a scripted")):
         res = run(["results.crossplay", "--attackers", str(sp), *bad], script="-m")
