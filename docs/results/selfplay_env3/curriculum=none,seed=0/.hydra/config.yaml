@@ -120,6 +120,7 @@ sim:
   nthread: 1
   torch_threads: 1
   stagger: true
+  cross_cpu: false
 opponent:
   agent: {}
   reward: zero_sum
