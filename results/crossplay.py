@@ -9,8 +9,9 @@ Rows are the attacker runs' conditions (as compare.py labels them; the runs unde
 from that run's episode starts, so its row reads the defenders against an attacker that never
 learned, over the same starts and as many runs. Columns are defender groups: a directory's
 finished self-play runs (opponent=learn; their away learner's last weights; its other runs left
-out, with a line saying so), grouped by condition, or a scripted setting written as `name`, `name@speed` or `a+b@speed` (`still`,
-`chase@0.5`, `keeper+chase@1`, the labels eval.csv's panel columns use). Every attacker run plays
+out, with a line saying so), grouped by condition, or a scripted setting written as `name`,
+`name@speed` or `a+b@speed` (`still`, `chase@0.5`, `keeper+chase@1`, the labels eval.csv's panel
+columns use). Every attacker run plays
 --episodes fresh episodes against every member of every group on its own final task with that
 group's defenders, with its evaluation's action rule (`eval.greedy`); the defenders act alike.
 Episode starts depend on the attacker run's seed and --seed only, so every column plays the same
@@ -30,6 +31,7 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import io
 import os
 import sys
 from pathlib import Path
@@ -48,7 +50,7 @@ PAIR_COLUMNS = ["attackers", "attacker_run", "seed", "defenders", "defender", "e
 
 
 def played_pairs(path: Path, episodes: int, seed: int) -> dict:
-    """(attacker_run, defender) -> success rate of the pairs an earlier crossplay wrote to path with
+    """(attacker_run, defender) -> the row of each pair an earlier crossplay wrote to path with
     these --episodes and --seed (--resume); a line a stop cut short is left out."""
     if not path.exists():
         return {}
@@ -61,10 +63,19 @@ def played_pairs(path: Path, episodes: int, seed: int) -> dict:
         for r in reader:
             try:
                 if r["episodes"] == str(episodes) and r["crossplay_seed"] == str(seed):
-                    out[r["attacker_run"], r["defender"]] = float(r["success_rate"])
+                    out[r["attacker_run"], r["defender"]] = {**r, "success_rate": float(r["success_rate"])}
             except (TypeError, ValueError):  # a half-written last line
                 pass
         return out
+
+
+def pairs_csv(pairs: list) -> bytes:
+    """crossplay_pairs.csv's text for these rows."""
+    out = io.StringIO()
+    writer = csv.DictWriter(out, fieldnames=PAIR_COLUMNS, extrasaction="ignore")
+    writer.writeheader()
+    writer.writerows(pairs)
+    return out.getvalue().encode()
 
 
 def at_speed(text: str, flag: str):
@@ -202,7 +213,7 @@ def main(argv=None) -> int:
     from curriculum.evaluation import saved_policy
     from curriculum.kernels import pin_for_runs
     from curriculum.provenance import run_config
-    from curriculum.run_dir import RunDirError
+    from curriculum.run_dir import RunDirError, write_atomic
     try:
         if args.episodes < 1:
             raise ConfigError(f"--episodes {args.episodes}: must be >= 1")
@@ -227,17 +238,10 @@ def main(argv=None) -> int:
             players.append((r.condition, str(r.path), r, cfg, agent))
         players += [(row, f"{label} on {r.path}", r, cfg, make(cfg)) for row, label, make in scripted_rows
                     for _, _, r, cfg, _ in list(players)]
-        if log:  # each pair as it ends: a stopped matrix continues with --resume
-            log.parent.mkdir(parents=True, exist_ok=True)
-            fresh = not (args.resume and log.exists())
-            # a stop mid-line: the next row on a line of its own
-            cut = not fresh and not log.read_bytes().endswith(b"\n")
-            f = open(log, "w" if fresh else "a", newline="")
+        if log:  # the pairs read back, then each pair as it ends: a stopped matrix continues with --resume
+            write_atomic(log, pairs_csv(list(done.values())))
+            f = open(log, "a", newline="")
             writer = csv.DictWriter(f, fieldnames=PAIR_COLUMNS)
-            if fresh:
-                writer.writeheader()
-            elif cut:
-                f.write("\n")
         for row, who, r, cfg, agent in players:
             for name, members in groups.items():
                 for member in members:
@@ -245,7 +249,7 @@ def main(argv=None) -> int:
                     pair = {"attackers": row, "attacker_run": who, "seed": r.config.get("seed"), "defenders": name,
                             "defender": defender, "episodes": args.episodes, "crossplay_seed": args.seed}
                     if (who, defender) in done:
-                        pairs.append({**pair, "success_rate": done[who, defender]})
+                        pairs.append({**pair, "success_rate": done[who, defender]["success_rate"]})
                         reused += 1
                         continue
                     pairs.append({**pair, "success_rate": play(r.path, (cfg, agent), member, args.episodes,
@@ -282,9 +286,8 @@ def main(argv=None) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "crossplay.md").write_text(text)
         write_csv(args.out / "crossplay.csv", CELL_COLUMNS, cells)
-        f.close()  # rewritten in the matrix's order, without pairs of another --episodes or --seed
-        write_csv(log.with_name(log.name + ".tmp"), PAIR_COLUMNS, pairs)
-        os.replace(log.with_name(log.name + ".tmp"), log)
+        f.close()
+        write_atomic(log, pairs_csv(pairs))  # in the matrix's order
         heat_map(cells, rows, cols, args.out / "crossplay.png")
     return 0
 
