@@ -1,9 +1,11 @@
 """The Optuna sweeper on the real run.py: trials, storage, resume, pruning, failures, two processes."""
 import csv
+import hashlib
 import json
 import os
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -268,6 +270,10 @@ def test_multi_objective_study_in_an_rdb_storage_records_both_metrics(tmp_path):
     (t,) = trials(url)
     summary = json.loads((tmp_path / "trial_0" / "summary.json").read_text())
     assert t.values == [summary["objective"], summary["env_steps"]]
+    # the sweepers' ask lock lies beside the database file, not in the temp dir where nothing removes it
+    assert (tmp_path / "study.db.ask-lock").is_file()
+    hashed = hashlib.sha1(url.encode()).hexdigest()[:16]
+    assert not (Path(tempfile.gettempdir()) / f"stepwise-ask-{hashed}.lock").exists()
 
 
 @pytest.mark.parametrize("override,needle", [
