@@ -1,7 +1,7 @@
 """Cross-play: every finished run's attackers against every defender policy, one matrix.
 
     python -m results.crossplay --attackers runs/studies/selfplay_env3 --defenders runs/studies/selfplay_env3 \
-        still chase@0.5 keeper+chase@1 --episodes 32 --out docs/results/selfplay_env3/crossplay
+        still chase@0.5 keeper+chase@1 --episodes 32 --baseline cones_only --out docs/results/selfplay_env3/crossplay
 
 Rows are the attacker runs' conditions (as compare.py labels them; the runs under each
 --attackers directory, searched recursively), and any scripted attacker given among them
@@ -16,7 +16,11 @@ columns use). Every attacker run plays
 group's defenders, with its evaluation's action rule (`eval.greedy`); the defenders act alike.
 Episode starts depend on the attacker run's seed and --seed only, so every column plays the same
 starts. A cell is the attackers' success: per attacker run, the mean over the group's members,
-then the mean over the row's runs with a 95% bootstrap CI over them (seeds).
+then the mean over the row's runs with a 95% bootstrap CI over them (seeds); the `mean` column
+is each run's mean over the groups, so a row's one figure of how many opponents it beats.
+--baseline ROW (a row's label, or a text only it contains) adds each other row's difference
+from it, per column and in the mean: a 95% bootstrap CI over the two rows' runs and a two-sided
+permutation test's p (unpaired, as compare.py without --paired).
 
 Printed as Markdown; with --out DIR also crossplay.md, crossplay.csv (one row per cell),
 crossplay_pairs.csv (one row per attacker run and defender member, written as each pair ends) and
@@ -43,8 +47,11 @@ import numpy as np  # noqa: E402
 from results import CompareError  # noqa: E402
 from results.load import find_runs, label_conditions, write_csv  # noqa: E402
 from results.stats import bootstrap_ci  # noqa: E402
+from results.table import match_condition  # noqa: E402
 
-CELL_COLUMNS = ["attackers", "defenders", "success", "ci_low", "ci_high", "attacker_runs", "defender_members", "episodes"]
+CELL_COLUMNS = ["attackers", "defenders", "success", "ci_low", "ci_high", "attacker_runs", "defender_members", "episodes",
+                "baseline", "diff", "diff_ci_low", "diff_ci_high", "diff_p"]
+MEAN = "mean"  # the column of each run's mean over the defender groups
 PAIR_COLUMNS = ["attackers", "attacker_run", "seed", "defenders", "defender", "episodes", "crossplay_seed",
                 "success_rate"]
 
@@ -177,6 +184,49 @@ def play(attacker_run: Path, attackers: tuple, member, episodes: int, seed: int,
     return float(success.mean())
 
 
+def matrix(pairs: list, rows: list, groups: dict, baseline: str = None) -> list:
+    """The cells (row, column) of the pairs: per attacker run the mean over the column's members
+    (for MEAN, over the columns), then the mean over the row's runs with a bootstrap CI; with a
+    baseline row, each other row's difference from it in every column."""
+    from results.stats import difference_ci, permutation_p
+    per_run = {}  # (row, column) -> that row's runs' success against the column
+    for a in rows:
+        runs = dict.fromkeys(q["attacker_run"] for q in pairs if q["attackers"] == a)
+        for d in groups:
+            per_run[a, d] = [np.mean([q["success_rate"] for q in pairs if q["attacker_run"] == run and q["defenders"] == d])
+                             for run in runs]
+        per_run[a, MEAN] = list(np.mean([per_run[a, d] for d in groups], axis=0))
+    cells = []
+    for a in rows:
+        for d in [*groups, MEAN]:
+            x = per_run[a, d]
+            lo, hi = bootstrap_ci(x)
+            cell = {"attackers": a, "defenders": d, "success": float(np.mean(x)), "ci_low": lo, "ci_high": hi,
+                    "attacker_runs": len(x), "defender_members": sum(map(len, groups.values())) if d == MEAN
+                    else len(groups[d]), "episodes": pairs[0]["episodes"], "baseline": baseline or ""}
+            if baseline and a != baseline:
+                diff, dlo, dhi = difference_ci(x, per_run[baseline, d])
+                cell |= {"diff": diff, "diff_ci_low": dlo, "diff_ci_high": dhi, "diff_p": permutation_p(x, per_run[baseline, d])}
+            cells.append(cell)
+    return cells
+
+
+def markdown(cells: list, rows: list, cols: list, episodes: int, baseline: str = None) -> str:
+    cell = {(c["attackers"], c["defenders"]): c for c in cells}
+    head = f"| attackers | runs | {' | '.join(cols)} | {MEAN} |\n|---|---|{'---|' * (len(cols) + 1)}\n"
+    line = lambda a, show: f"| {a} | {cell[a, MEAN]['attacker_runs']} | {' | '.join(show(cell[a, d]) for d in [*cols, MEAN])} |\n"
+    text = ("Attackers' success (rows) against each defender group (columns): mean over the row's runs "
+            f"[95% bootstrap CI over them], {episodes} episodes per run and member; {MEAN}: each run's mean "
+            "over the groups.\n\n" + head)
+    text += "".join(line(a, lambda c: f"{c['success']:.3f} [{c['ci_low']:.2f}, {c['ci_high']:.2f}]") for a in rows)
+    if baseline:
+        text += (f"\nDifferences from the attackers `{baseline}`: difference of the means [95% bootstrap CI over "
+                 "the two rows' runs], two-sided permutation p.\n\n" + head)
+        text += "".join(line(a, lambda c: f"{c['diff']:+.3f} [{c['diff_ci_low']:+.2f}, {c['diff_ci_high']:+.2f}], "
+                                          f"p {c['diff_p']:.3f}") for a in rows if a != baseline)
+    return text
+
+
 def heat_map(cells: list, rows: list, cols: list, path: Path) -> None:
     import matplotlib
     matplotlib.use("Agg")
@@ -208,6 +258,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, help="a directory for crossplay.md, .csv, _pairs.csv and .png")
     p.add_argument("--resume", action="store_true",
                    help="read back the pairs --out's crossplay_pairs.csv holds for these --episodes and --seed")
+    p.add_argument("--baseline", help="a row (its label, or a text only it contains): each other row's difference from it")
     args = p.parse_args(argv)
     from config_error import ConfigError
     from curriculum.evaluation import saved_policy
@@ -238,6 +289,8 @@ def main(argv=None) -> int:
             players.append((r.condition, str(r.path), r, cfg, agent))
         players += [(row, f"{label} on {r.path}", r, cfg, make(cfg)) for row, label, make in scripted_rows
                     for _, _, r, cfg, _ in list(players)]
+        rows = list(dict.fromkeys(row for row, *_ in players))
+        baseline = match_condition(rows, args.baseline, "attacker rows") if args.baseline else None
         if log:  # the pairs read back, then each pair as it ends: a stopped matrix continues with --resume
             write_atomic(log, pairs_csv(list(done.values())))
             f = open(log, "a", newline="")
@@ -264,23 +317,8 @@ def main(argv=None) -> int:
     except (CompareError, ConfigError, RunDirError) as e:
         print(f"crossplay: error: {e}", file=sys.stderr)
         return 2
-    rows, cols = list(dict.fromkeys(row for row, *_ in players)), list(groups)
-    cells = []
-    for a in rows:
-        for d in cols:
-            per_run = [np.mean([q["success_rate"] for q in pairs if q["attacker_run"] == run and q["defenders"] == d])
-                       for run in dict.fromkeys(q["attacker_run"] for q in pairs if q["attackers"] == a)]
-            lo, hi = bootstrap_ci(per_run)
-            cells.append({"attackers": a, "defenders": d, "success": float(np.mean(per_run)), "ci_low": lo, "ci_high": hi,
-                          "attacker_runs": len(per_run), "defender_members": len(groups[d]), "episodes": args.episodes})
-    cell = {(c["attackers"], c["defenders"]): c for c in cells}
-    text = ("Attackers' success (rows) against each defender group (columns): mean over the row's runs "
-            f"[95% bootstrap CI over them], {args.episodes} episodes per run and member.\n\n"
-            f"| attackers | runs | {' | '.join(cols)} | mean |\n|---|---|{'---|' * (len(cols) + 1)}\n")
-    for a in rows:
-        line = [f"{cell[a, d]['success']:.3f} [{cell[a, d]['ci_low']:.2f}, {cell[a, d]['ci_high']:.2f}]" for d in cols]
-        text += (f"| {a} | {cell[a, cols[0]]['attacker_runs']} | {' | '.join(line)} | "
-                 f"{np.mean([cell[a, d]['success'] for d in cols]):.3f} |\n")
+    cells = matrix(pairs, rows, groups, baseline)
+    text = markdown(cells, rows, list(groups), args.episodes, baseline)
     print(text, end="")
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
@@ -288,7 +326,7 @@ def main(argv=None) -> int:
         write_csv(args.out / "crossplay.csv", CELL_COLUMNS, cells)
         f.close()
         write_atomic(log, pairs_csv(pairs))  # in the matrix's order
-        heat_map(cells, rows, cols, args.out / "crossplay.png")
+        heat_map(cells, rows, list(groups), args.out / "crossplay.png")
     return 0
 
 

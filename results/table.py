@@ -86,14 +86,14 @@ def diff_metrics(rows: List[dict]):
     return [(n, k) for n, k in DIFF_METRICS if all(k in r for r in rows)]
 
 
-def match_condition(labels: List[str], baseline: str) -> str:
+def match_condition(labels: List[str], baseline: str, what: str = "finished conditions") -> str:
     """The one label `baseline` names: the label itself, its key=value pairs separated by commas
     or spaces (--baseline agent=ppo,reward=sparse needs no quotes), or a text only it contains."""
     pairs = set(re.split(r"[,\s]+", baseline.strip()))
     matches = ([c for c in labels if c == baseline] or [c for c in labels if pairs <= set(c.split())]
                or [c for c in labels if baseline in c])
     if len(matches) != 1:
-        raise CompareError(f"--baseline {baseline!r} matches {len(matches)} finished conditions; "
+        raise CompareError(f"--baseline {baseline!r} matches {len(matches)} {what}; "
                            f"give one of: {'; '.join(labels)}")
     return matches[0]
 

@@ -365,9 +365,22 @@ def test_crossplay_plays_every_attacker_run_against_every_defender_member_and_re
     sp = finished / "sp"
     out = tmp_path / "cp"
     res = run(["results.crossplay", "--attackers", str(sp), "relay", "--defenders", str(sp), "still", "keeper+chase@0.5",
-               "--episodes", "3", "--out", str(out)], script="-m")
+               "--episodes", "3", "--out", str(out), "--baseline", "relay"], script="-m")
     assert res.returncode == 0, res.stderr[-2000:]
     pairs, cells = rows(out / "crossplay_pairs.csv"), rows(out / "crossplay.csv")
+    per_run = lambda a: [np.mean([np.mean([float(p["success_rate"]) for p in pairs if p["attacker_run"] == run
+                                           and p["defenders"] == d]) for d in ("sp", "still", "keeper+chase@0.5")])
+                         for run in dict.fromkeys(p["attacker_run"] for p in pairs if p["attackers"] == a)]
+    means = {c["attackers"]: c for c in cells if c["defenders"] == "mean"}
+    assert set(means) == {"all runs", "relay (scripted)"}
+    for a, c in means.items():  # each run's mean over the three groups, then over the row's runs
+        assert float(c["success"]) == pytest.approx(np.mean(per_run(a))) and c["baseline"] == "relay (scripted)"
+    diff = float(means["all runs"]["diff"])  # the learned attackers less the scripted relay, with its CI and p
+    assert diff == pytest.approx(np.mean(per_run("all runs")) - np.mean(per_run("relay (scripted)")))
+    assert float(means["all runs"]["diff_ci_low"]) <= diff <= float(means["all runs"]["diff_ci_high"])
+    assert 0 < float(means["all runs"]["diff_p"]) <= 1 and means["relay (scripted)"]["diff"] == ""
+    assert "Differences from the attackers `relay (scripted)`" in (out / "crossplay.md").read_text()
+    cells = [c for c in cells if c["defenders"] != "mean"]
     # (2 attacker runs + the scripted relay on each run's starts) x (2 learned defender runs + 2 scripted settings)
     assert len(pairs) == 16 and {p["defenders"] for p in pairs} == {"sp", "still", "keeper+chase@0.5"}
     assert {p["defender"] for p in pairs if p["defenders"] == "sp"} == {str(sp / "0"), str(sp / "1")}
@@ -403,6 +416,8 @@ def test_crossplay_plays_every_attacker_run_against_every_defender_member_and_re
                         (["--defenders", "chase@fast"], "the speed after @ must be a number"),
                         (["--defenders", "chase", "--episodes", "0"], "--episodes 0: must be >= 1"),
                         (["--defenders", "chase", "--resume"], "--resume continues the crossplay_pairs.csv of an --out"),
+                        (["--defenders", "chase", "--baseline", "kicker"],
+                         "--baseline 'kicker' matches 0 attacker rows; give one of: all runs"),
                         (["relay@2", "--defenders", "chase"], "--attackers relay@2.speed=2.0: must be a number in [0, 1]"),
                         (["dribbler", "--defenders", "chase"], "--attackers dribbler: neither a directory nor a scripted")):
         res = run(["results.crossplay", "--attackers", str(sp), *bad], script="-m")
