@@ -15,7 +15,8 @@ columns use). Every attacker run plays
 --episodes fresh episodes against every member of every group on its own final task with that
 group's defenders, with its evaluation's action rule (`eval.greedy`); the defenders act alike.
 Episode starts depend on the attacker run's seed and --seed only, so every column plays the same
-starts. A cell is the attackers' success: per attacker run, the mean over the group's members,
+starts. A cell is the attackers' success: per attacker run, the mean over the group's members
+(a self-play run's own defenders, trained with its attackers, left out and reported apart),
 then the mean over the row's runs with a 95% bootstrap CI over them (seeds); the `mean` column
 is each run's mean over the groups, so a row's one figure of how many opponents it beats.
 --baseline ROW (a row's label, or a text only it contains) adds each other row's difference
@@ -184,34 +185,47 @@ def play(attacker_run: Path, attackers: tuple, member, episodes: int, seed: int,
     return float(success.mean())
 
 
+def own_pairs(pairs: list, groups: dict) -> list:
+    """The pairs of a self-play run's attackers against its own defenders: trained together, so
+    they say how the two met in training, not how the attackers fare against strangers."""
+    learned = {str(m[1]) for members in groups.values() for m in members if m[0] == "learned"}
+    return [q for q in pairs if q["defender"] in learned and Path(q["defender"]).resolve() == Path(q["attacker_run"]).resolve()]
+
+
 def matrix(pairs: list, rows: list, groups: dict, baseline: str = None) -> list:
-    """The cells (row, column) of the pairs: per attacker run the mean over the column's members
-    (for MEAN, over the columns), then the mean over the row's runs with a bootstrap CI; with a
-    baseline row, each other row's difference from it in every column."""
+    """The cells (row, column) of the pairs but a run's own (own_pairs): per attacker run the mean
+    over the column's members (for MEAN, over the columns), then the mean over the row's runs with a
+    bootstrap CI; with a baseline row, each other row's difference from it in every column."""
     from results.stats import difference_ci, permutation_p
+    own = own_pairs(pairs, groups)
+    pairs = [q for q in pairs if q not in own]
     per_run = {}  # (row, column) -> that row's runs' success against the column
     for a in rows:
-        runs = dict.fromkeys(q["attacker_run"] for q in pairs if q["attackers"] == a)
+        runs = {run: {} for run in dict.fromkeys(q["attacker_run"] for q in pairs if q["attackers"] == a)}
+        for run, by_group in runs.items():
+            for d in groups:  # a run whose only member of a group is its own has no value there
+                mine = [q["success_rate"] for q in pairs if q["attacker_run"] == run and q["defenders"] == d]
+                if mine:
+                    by_group[d] = float(np.mean(mine))
         for d in groups:
-            per_run[a, d] = [np.mean([q["success_rate"] for q in pairs if q["attacker_run"] == run and q["defenders"] == d])
-                             for run in runs]
-        per_run[a, MEAN] = list(np.mean([per_run[a, d] for d in groups], axis=0))
+            per_run[a, d] = [g[d] for g in runs.values() if d in g]
+        per_run[a, MEAN] = [float(np.mean(list(g.values()))) for g in runs.values()]
     cells = []
     for a in rows:
         for d in [*groups, MEAN]:
             x = per_run[a, d]
-            lo, hi = bootstrap_ci(x)
-            cell = {"attackers": a, "defenders": d, "success": float(np.mean(x)), "ci_low": lo, "ci_high": hi,
+            lo, hi = bootstrap_ci(x) if x else (np.nan, np.nan)  # none: every member was a run's own
+            cell = {"attackers": a, "defenders": d, "success": float(np.mean(x)) if x else np.nan, "ci_low": lo, "ci_high": hi,
                     "attacker_runs": len(x), "defender_members": sum(map(len, groups.values())) if d == MEAN
                     else len(groups[d]), "episodes": pairs[0]["episodes"], "baseline": baseline or ""}
-            if baseline and a != baseline:
+            if baseline and a != baseline and x and per_run[baseline, d]:
                 diff, dlo, dhi = difference_ci(x, per_run[baseline, d])
                 cell |= {"diff": diff, "diff_ci_low": dlo, "diff_ci_high": dhi, "diff_p": permutation_p(x, per_run[baseline, d])}
             cells.append(cell)
     return cells
 
 
-def markdown(cells: list, rows: list, cols: list, episodes: int, baseline: str = None) -> str:
+def markdown(cells: list, rows: list, cols: list, episodes: int, baseline: str = None, own: list = ()) -> str:
     cell = {(c["attackers"], c["defenders"]): c for c in cells}
     head = f"| attackers | runs | {' | '.join(cols)} | {MEAN} |\n|---|---|{'---|' * (len(cols) + 1)}\n"
     line = lambda a, show: f"| {a} | {cell[a, MEAN]['attacker_runs']} | {' | '.join(show(cell[a, d]) for d in [*cols, MEAN])} |\n"
@@ -219,6 +233,9 @@ def markdown(cells: list, rows: list, cols: list, episodes: int, baseline: str =
             f"[95% bootstrap CI over them], {episodes} episodes per run and member; {MEAN}: each run's mean "
             "over the groups.\n\n" + head)
     text += "".join(line(a, lambda c: f"{c['success']:.3f} [{c['ci_low']:.2f}, {c['ci_high']:.2f}]") for a in rows)
+    if own:
+        text += (f"\nLeft out of the cells: the {len(own)} pairs of a self-play run's attackers against its own "
+                 f"defenders, trained together (their mean success {np.mean([q['success_rate'] for q in own]):.3f}).\n")
     if baseline:
         text += (f"\nDifferences from the attackers `{baseline}`: difference of the means [95% bootstrap CI over "
                  "the two rows' runs], two-sided permutation p.\n\n" + head)
@@ -318,7 +335,7 @@ def main(argv=None) -> int:
         print(f"crossplay: error: {e}", file=sys.stderr)
         return 2
     cells = matrix(pairs, rows, groups, baseline)
-    text = markdown(cells, rows, list(groups), args.episodes, baseline)
+    text = markdown(cells, rows, list(groups), args.episodes, baseline, own_pairs(pairs, groups))
     print(text, end="")
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)

@@ -368,7 +368,8 @@ def test_crossplay_plays_every_attacker_run_against_every_defender_member_and_re
                "--episodes", "3", "--out", str(out), "--baseline", "relay"], script="-m")
     assert res.returncode == 0, res.stderr[-2000:]
     pairs, cells = rows(out / "crossplay_pairs.csv"), rows(out / "crossplay.csv")
-    per_run = lambda a: [np.mean([np.mean([float(p["success_rate"]) for p in pairs if p["attacker_run"] == run
+    others = [p for p in pairs if p["attacker_run"] != p["defender"]]  # a self-play run's own defenders left out
+    per_run = lambda a: [np.mean([np.mean([float(p["success_rate"]) for p in others if p["attacker_run"] == run
                                            and p["defenders"] == d]) for d in ("sp", "still", "keeper+chase@0.5")])
                          for run in dict.fromkeys(p["attacker_run"] for p in pairs if p["attackers"] == a)]
     means = {c["attackers"]: c for c in cells if c["defenders"] == "mean"}
@@ -379,6 +380,9 @@ def test_crossplay_plays_every_attacker_run_against_every_defender_member_and_re
     assert diff == pytest.approx(np.mean(per_run("all runs")) - np.mean(per_run("relay (scripted)")))
     assert float(means["all runs"]["diff_ci_low"]) <= diff <= float(means["all runs"]["diff_ci_high"])
     assert 0 < float(means["all runs"]["diff_p"]) <= 1 and means["relay (scripted)"]["diff"] == ""
+    own = [float(p["success_rate"]) for p in pairs if p["attacker_run"] == p["defender"]]
+    assert len(own) == 2 and f"the 2 pairs of a self-play run's attackers against its own defenders, trained together " \
+        f"(their mean success {np.mean(own):.3f})" in (out / "crossplay.md").read_text()
     assert "Differences from the attackers `relay (scripted)`" in (out / "crossplay.md").read_text()
     cells = [c for c in cells if c["defenders"] != "mean"]
     # (2 attacker runs + the scripted relay on each run's starts) x (2 learned defender runs + 2 scripted settings)
@@ -386,8 +390,8 @@ def test_crossplay_plays_every_attacker_run_against_every_defender_member_and_re
     assert {p["defender"] for p in pairs if p["defenders"] == "sp"} == {str(sp / "0"), str(sp / "1")}
     assert {p["attacker_run"] for p in pairs if p["attackers"] == "relay (scripted)"} == \
         {f"relay on {sp / '0'}", f"relay on {sp / '1'}"}
-    for c in cells:
-        mine = [float(p["success_rate"]) for p in pairs if p["defenders"] == c["defenders"] and p["attackers"] == c["attackers"]]
+    for c in cells:  # each attacker run meets one member of "sp" besides its own, and each scripted setting once
+        mine = [float(p["success_rate"]) for p in others if p["defenders"] == c["defenders"] and p["attackers"] == c["attackers"]]
         assert float(c["success"]) == pytest.approx(np.mean(mine))
         assert float(c["ci_low"]) <= float(c["success"]) <= float(c["ci_high"]) and c["attacker_runs"] == "2"
     table = (out / "crossplay.md").read_text()
