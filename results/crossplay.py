@@ -192,13 +192,12 @@ def own_pairs(pairs: list, groups: dict) -> list:
     return [q for q in pairs if q["defender"] in learned and Path(q["defender"]).resolve() == Path(q["attacker_run"]).resolve()]
 
 
-def matrix(pairs: list, rows: list, groups: dict, baseline: str = None) -> list:
-    """The cells (row, column) of the pairs but a run's own (own_pairs): per attacker run the mean
-    over the column's members (for MEAN, over the columns), then the mean over the row's runs with a
-    bootstrap CI; with a baseline row, each other row's difference from it in every column."""
+def matrix(pairs: list, rows: list, groups: dict, episodes: int, baseline: str = None) -> list:
+    """The cells (row, column) of the pairs (a run's own left out by the caller: own_pairs): per
+    attacker run the mean over the column's members (for MEAN, over the columns), then the mean over
+    the row's runs with a bootstrap CI; with a baseline row, each other row's difference from it in
+    every column."""
     from results.stats import difference_ci, permutation_p
-    own = own_pairs(pairs, groups)
-    pairs = [q for q in pairs if q not in own]
     per_run = {}  # (row, column) -> that row's runs' success against the column
     for a in rows:
         runs = {run: {} for run in dict.fromkeys(q["attacker_run"] for q in pairs if q["attackers"] == a)}
@@ -217,7 +216,7 @@ def matrix(pairs: list, rows: list, groups: dict, baseline: str = None) -> list:
             lo, hi = bootstrap_ci(x) if x else (np.nan, np.nan)  # none: every member was a run's own
             cell = {"attackers": a, "defenders": d, "success": float(np.mean(x)) if x else np.nan, "ci_low": lo, "ci_high": hi,
                     "attacker_runs": len(x), "defender_members": sum(map(len, groups.values())) if d == MEAN
-                    else len(groups[d]), "episodes": pairs[0]["episodes"], "baseline": baseline or ""}
+                    else len(groups[d]), "episodes": episodes, "baseline": baseline or ""}
             if baseline and a != baseline and x and per_run[baseline, d]:
                 diff, dlo, dhi = difference_ci(x, per_run[baseline, d])
                 cell |= {"diff": diff, "diff_ci_low": dlo, "diff_ci_high": dhi, "diff_p": permutation_p(x, per_run[baseline, d])}
@@ -334,8 +333,9 @@ def main(argv=None) -> int:
     except (CompareError, ConfigError, RunDirError) as e:
         print(f"crossplay: error: {e}", file=sys.stderr)
         return 2
-    cells = matrix(pairs, rows, groups, baseline)
-    text = markdown(cells, rows, list(groups), args.episodes, baseline, own_pairs(pairs, groups))
+    own = own_pairs(pairs, groups)
+    cells = matrix([q for q in pairs if q not in own], rows, groups, args.episodes, baseline)
+    text = markdown(cells, rows, list(groups), args.episodes, baseline, own)
     print(text, end="")
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)

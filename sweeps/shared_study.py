@@ -46,11 +46,12 @@ def ask_lock(storage: str) -> Iterator[None]:
     """Held while a sweeper counts the study's trials and asks new ones, so sweeper processes
     on this machine never ask past n_trials together. (Processes on other machines, sharing an
     RDB, are not covered: they may overshoot by one trial each.)"""
-    path = Path(storage + ".ask-lock")  # not <journal>.lock: Optuna's journal file lock uses that name
     if storage.startswith("sqlite:///") and storage != "sqlite:///:memory:":
         path = Path(storage[len("sqlite:///"):].split("?")[0] + ".ask-lock")  # beside the database, gone with it
     elif is_url(storage):  # a server's database: no file of its own here
         path = Path(tempfile.gettempdir()) / f"stepwise-ask-{hashlib.sha1(storage.encode()).hexdigest()[:16]}.lock"
+    else:
+        path = Path(storage + ".ask-lock")  # not <journal>.lock: Optuna's journal file lock uses that name
     with open(path, "a") as f:
         fcntl.flock(f, fcntl.LOCK_EX)
         try:
