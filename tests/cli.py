@@ -82,10 +82,10 @@ def kill_and_roll_back(proc, checkpoint: Path, keep_below: int, kill_at: int, ti
     return early is not None
 
 
-def killed_and_resumed(args, out: Path, keep_below: int, kill_at: int):
+def killed_and_resumed(args, out: Path, keep_below: int, kill_at: int, env=None):
     """run.py with args into out, SIGKILLed once it checkpoints at >= kill_at episodes and put back
     to its first checkpoint below keep_below (kill_and_roll_back), then resumed: the resume's result."""
-    proc = start([*args, f"hydra.run.dir={out}"])
+    proc = start([*args, f"hydra.run.dir={out}"], env=env)
     caught = kill_and_roll_back(proc, out / "checkpoints" / "last.pt", keep_below=keep_below, kill_at=kill_at)
     assert caught and not (out / "summary.json").exists(), "the run was not caught mid-way"
     return run([f"resume={out}"])

@@ -42,6 +42,7 @@ def _child(req: dict) -> None:
         os.chdir(req["cwd"])
         os.environ.clear()
         os.environ.update(req["env"])
+        tempfile.tempdir = None  # the temp dir from this environment's TMPDIR, as a new process finds it
         if "fds" in req:  # a python() client's own stdin, stdout and stderr
             for fd, passed in enumerate(req["fds"]):
                 os.dup2(passed, fd)

@@ -16,9 +16,11 @@ def rows(path):
 
 
 def test_each_sitting_is_a_run_of_one_group_and_together_they_hold_every_row_once(tmp_path):
-    out = tmp_path / "run"
+    out, temp = tmp_path / "run", tmp_path / "temp"
+    temp.mkdir()  # where wandb's temporary folders go: a killed sitting cannot remove its own
     # back to 8 episodes: the first sitting's file holds rows beyond it (wandb writes it every second)
-    res = killed_and_resumed(RUN, out, keep_below=16, kill_at=40)
+    res = killed_and_resumed(RUN, out, keep_below=16, kill_at=40, env={"TMPDIR": str(temp)})
+    assert any(temp.glob("*wandb-media")), "wandb's temporary folder is not under TMPDIR"
     assert res.returncode == 0, res.stderr[-2000:]
     state = json.loads((out / "wandb.json").read_text())
     assert set(state) == {"group", "sittings"}
