@@ -9,8 +9,8 @@ Writes to --out: history.png (optimization history), importances.png (parameter 
 fANOVA), parallel.png (parallel coordinates), slices.png (one slice per parameter; the four with
 `optuna.visualization.matplotlib`), trials.csv (every trial's number, state, value, times, params_<key>
 and run directory), and best.md (the trials' counts by state, the episodes they trained against all at full
-length: what pruning saved, and the --top completed trials by value with their parameters;
-also printed). The trials.csv is the study's export: `optuna-dashboard` or Optuna's
+length: what pruning saved, the --top completed trials by value with their parameters, and, when
+trials were pruned, a check of the pruning (pruning_check); also printed). The trials.csv is the study's export: `optuna-dashboard` or Optuna's
 CLI read the storage itself. With one study in the storage --study may be left out. A missing
 file, an unknown study (the message lists the storage's) or no completed trial is one error line
 and exit code 2; figures that need more trials than the study has (importances need 2 completed
@@ -154,6 +154,46 @@ def compute_line(study) -> str:
             f"at the longest's {max(last)}: pruning saved {1 - spent / full:.0%}.\n")
 
 
+def pruning_check(study) -> str:
+    """Whether the pruner could be trusted, from the completed trials: at each episode where trials
+    were pruned, Spearman's rho between the completed trials' evaluation there and their final
+    values (near 1: a trial trailing there stayed behind; near 0 or below: pruning there dropped
+    trials on noise, or on a slow start such as a long first stage), and where the pruned trials'
+    parameters lay against the completed ones' (numbers: medians and a rank-sum p; choices: counts)."""
+    import math
+    import statistics
+
+    from optuna.trial import TrialState
+    from scipy import stats
+    trials = study.get_trials(deepcopy=False)
+    pruned = [t for t in trials if t.state == TrialState.PRUNED and t.intermediate_values]
+    done = [t for t in trials if t.state == TrialState.COMPLETE and t.value is not None]
+    if not pruned:
+        return ""
+    text = ("\nPruning, checked on the completed trials:\n\n| pruned at episode | trials pruned there "
+            "| completed trials evaluated there | Spearman rho, that evaluation against the final value |\n"
+            "|---|---|---|---|\n")
+    for step in sorted({max(t.intermediate_values) for t in pruned}):
+        there = [(t.intermediate_values[step], t.value) for t in done if step in t.intermediate_values]
+        rho = math.nan
+        if len(there) >= 3 and len({a for a, _ in there}) > 1 and len({b for _, b in there}) > 1:
+            rho = stats.spearmanr(*zip(*there)).statistic
+        text += (f"| {step} | {sum(max(t.intermediate_values) == step for t in pruned)} | {len(there)} "
+                 f"| {'n/a' if math.isnan(rho) else f'{rho:.2f}'} |\n")
+    text += "\n| parameter | pruned trials | completed trials | rank-sum p |\n|---|---|---|---|\n"
+    for key in sorted({k for t in pruned + done for k in t.params}):
+        a, b = ([t.params[key] for t in group if key in t.params] for group in (pruned, done))
+        numbers = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in a + b)
+        if numbers:
+            p = stats.mannwhitneyu(a, b).pvalue if len(a) >= 2 and len(b) >= 2 and len(set(a + b)) > 1 else math.nan
+            cells = [f"median {statistics.median(v):.4g} (n={len(v)})" if v else "none" for v in (a, b)]
+            text += f"| {key} | {cells[0]} | {cells[1]} | {'n/a' if math.isnan(p) else f'{p:.3f}'} |\n"
+        else:
+            cells = [", ".join(f"{c}: {v.count(c)}" for c in sorted(set(v), key=str)) or "none" for v in (a, b)]
+            text += f"| {key} | {cells[0]} | {cells[1]} | |\n"
+    return text
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m results.optuna_report", description=__doc__.splitlines()[0])
     p.add_argument("storage", help="a sweep's optuna.journal, or an RDB URL (sqlite:///..., postgresql://...)")
@@ -171,7 +211,7 @@ def main(argv=None) -> int:
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
     write_trials(study, args.out / "trials.csv")
-    text = best_table(study, args.top)
+    text = best_table(study, args.top) + pruning_check(study)
     (args.out / "best.md").write_text(text)
     print(text, end="")
     for line in figures(study, args.out):

@@ -558,3 +558,31 @@ def test_the_optuna_report_draws_optunas_figures_and_lists_the_best_trials_from_
                         ([str(sweep / "optuna.journal"), "--top", "0"], "--top 0: must be >= 1")):
         res = run(["results.optuna_report", *bad, "--out", str(out)], script="-m")
         assert res.returncode == 2 and needle in res.stderr, res.stderr
+
+
+def test_the_optuna_report_checks_pruning_on_the_completed_trials(tmp_path, capsys):
+    """Trials made by hand: the completed trials' evaluations at 200 episodes rank their final values
+    exactly (rho 1), at 100 in reverse (rho -1); every pruned trial has a larger x than every
+    completed one (rank-sum p 2/56, exact), and the choice c is counted per group."""
+    from results import optuna_report
+    journal = tmp_path / "hand.journal"
+    study = optuna.create_study(study_name="hand", direction="maximize", storage=open_storage(str(journal)))
+    dists = {"x": FloatDistribution(0, 100), "c": CategoricalDistribution(["a", "b"])}
+    for x, c, final in ((1, "a", 0.1), (2, "a", 0.2), (3, "b", 0.3), (4, "b", 0.4), (5, "b", 0.5)):
+        study.add_trial(optuna.trial.create_trial(params={"x": float(x), "c": c}, distributions=dists, value=final,
+                                                  intermediate_values={100: 1 - final, 200: final / 2}))
+    for x, c, at in ((10, "a", 100), (20, "b", 100), (30, "b", 200)):
+        study.add_trial(optuna.trial.create_trial(params={"x": float(x), "c": c}, distributions=dists,
+                                                  state=TrialState.PRUNED,
+                                                  intermediate_values={s: 0.0 for s in (100, 200) if s <= at}))
+    assert optuna_report.main([str(journal), "--out", str(tmp_path / "report")]) == 0
+    text = (tmp_path / "report" / "best.md").read_text()
+    assert text == capsys.readouterr().out
+    rows = [[c.strip() for c in line.split("|")[1:-1]] for line in text.split("Pruning, checked")[1].splitlines()
+            if line.startswith("| ") and not line.startswith("| pruned at") and not line.startswith("| parameter")]
+    assert rows == [["100", "2", "5", "-1.00"], ["200", "1", "5", "1.00"],
+                    ["c", "a: 1, b: 2", "a: 2, b: 3", ""],
+                    ["x", "median 20 (n=3)", "median 3 (n=5)", f"{2 / 56:.3f}"]]
+    plain = optuna.create_study(study_name="plain", storage=open_storage(str(tmp_path / "plain.journal")))
+    plain.optimize(lambda t: t.suggest_float("x", 0, 1), n_trials=2)
+    assert optuna_report.pruning_check(plain) == ""  # nothing pruned: nothing to check
