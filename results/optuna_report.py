@@ -4,13 +4,17 @@ study's storage (a sweep's optuna.journal, a published optuna.journal.gz, or an 
     python -m results.optuna_report runs/multirun/<date>/<time>/optuna.journal --out runs/optuna
     python -m results.optuna_report docs/results/<search>/optuna.journal.gz --out docs/results/<search>/optuna
     python -m results.optuna_report sqlite:///studies.db --study stage_lengths --top 10 --out runs/optuna
+    python -m results.optuna_report docs/results/search_ppo_env3/optuna.journal.gz --out docs/results/search_ppo_env3/optuna \
+        --validation docs/results/validate_ppo_env3
 
 Writes to --out: history.png (optimization history), importances.png (parameter importances,
 fANOVA), parallel.png (parallel coordinates), slices.png (one slice per parameter; the four with
 `optuna.visualization.matplotlib`), trials.csv (every trial's number, state, value, times, params_<key>
 and run directory), and best.md (the trials' counts by state, the episodes they trained against all at full
 length: what pruning saved, the --top completed trials by value with their parameters, and, when
-trials were pruned, a check of the pruning (pruning_check); also printed). The trials.csv is the study's export: `optuna-dashboard` or Optuna's
+trials were pruned, a check of the pruning (pruning_check); with --validation, the validation
+study's conditions by the same objective against the best trial's value: how far it fell on fresh
+seeds; also printed). The trials.csv is the study's export: `optuna-dashboard` or Optuna's
 CLI read the storage itself. With one study in the storage --study may be left out. A missing
 file, an unknown study (the message lists the storage's) or no completed trial is one error line
 and exit code 2; figures that need more trials than the study has (importances need 2 completed
@@ -194,24 +198,85 @@ def pruning_check(study) -> str:
     return text
 
 
+def holds(run, params: dict) -> bool:
+    """Whether a run's config holds every one of a trial's parameter values."""
+    import math
+    for key, value in params.items():
+        text = run.flat.get(key.lstrip("+"))
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            if text != str(value):
+                return False
+            continue
+        try:
+            if not math.isclose(float(text), value, rel_tol=1e-9):
+                return False
+        except (TypeError, ValueError):
+            return False
+    return True
+
+
+def validation(study, dirs: list) -> str:
+    """The winner's curse, measured: each condition of a validation study (fresh seeds) by the
+    metric the trials were ranked by (summary.json's objective), against the best trial's value;
+    the condition whose config holds the best trial's parameters is marked."""
+    import numpy as np
+
+    from results import CompareError
+    from results.load import find_runs, label_conditions
+    from results.stats import bootstrap_ci
+    runs = find_runs(dirs)
+    done = [r for r in runs if r.status == "finished" and (r.summary or {}).get("objective") is not None]
+    if not done:
+        raise CompareError(f"--validation {' '.join(dirs)}: no finished runs in it")
+    label_conditions(done)
+    best = study.best_trial
+    text = (f"\nOn fresh seeds ({', '.join(dirs)}): each condition's objective, the metric the trials were "
+            f"ranked by, over its finished runs: mean [95% bootstrap CI over them], and the best trial "
+            f"({best.number}, value {best.value:.4f}) minus it.\n\n| condition | runs | objective | best trial minus it |\n"
+            "|---|---|---|---|\n")
+    conditions = {}
+    for r in done:
+        conditions.setdefault(r.condition, []).append(r)
+    fell = []
+    for name, members in sorted(conditions.items()):
+        x = [r.summary["objective"] for r in members]
+        lo, hi = bootstrap_ci(x)
+        mine = all(holds(r, best.params) for r in members)
+        if mine:
+            fell.append((name, best.value - float(np.mean(x))))
+        mark = " (the best trial's values)" if mine else ""
+        text += (f"| {name}{mark} | {len(x)} | {np.mean(x):.3f} "
+                 f"[{lo:.2f}, {hi:.2f}] | {best.value - np.mean(x):+.3f} |\n")
+    if len(done) < len(runs):
+        text += f"\n{len(runs) - len(done)} of the {len(runs)} runs are not finished and are left out.\n"
+    text += ("".join(f"\nThe best trial's values (`{n}`) {'fell' if d >= 0 else 'rose'} by {abs(d):.3f} on fresh seeds.\n"
+                     for n, d in fell)
+             or "\nNo condition holds the best trial's values.\n")
+    return text
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m results.optuna_report", description=__doc__.splitlines()[0])
     p.add_argument("storage", help="a sweep's optuna.journal, or an RDB URL (sqlite:///..., postgresql://...)")
     p.add_argument("--study", help="the study's name (default: the storage's only study)")
     p.add_argument("--top", type=int, default=5, help="best completed trials in best.md (5)")
     p.add_argument("--out", type=Path, required=True, help="a directory for the figures, trials.csv and best.md")
+    p.add_argument("--validation", nargs="+", metavar="DIR",
+                   help="a validation study's run directories (fresh seeds): each condition's objective against the best trial's")
     args = p.parse_args(argv)
     from config_error import ConfigError
+    from results import CompareError
     try:
         if args.top < 1:
             raise ConfigError(f"--top {args.top}: must be >= 1")
         study = load_study(args.storage, args.study)
-    except ConfigError as e:
+        fresh = validation(study, args.validation) if args.validation else ""
+    except (ConfigError, CompareError) as e:
         print(f"optuna_report: error: {e}", file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
     write_trials(study, args.out / "trials.csv")
-    text = best_table(study, args.top) + pruning_check(study)
+    text = best_table(study, args.top) + pruning_check(study) + fresh
     (args.out / "best.md").write_text(text)
     print(text, end="")
     for line in figures(study, args.out):

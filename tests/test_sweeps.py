@@ -586,3 +586,36 @@ def test_the_optuna_report_checks_pruning_on_the_completed_trials(tmp_path, caps
     plain = optuna.create_study(study_name="plain", storage=open_storage(str(tmp_path / "plain.journal")))
     plain.optimize(lambda t: t.suggest_float("x", 0, 1), n_trials=2)
     assert optuna_report.pruning_check(plain) == ""  # nothing pruned: nothing to check
+
+
+def test_the_optuna_report_measures_how_far_the_best_trial_fell_on_a_validation_studys_fresh_seeds(tmp_path, capsys):
+    """A search's best trial (lr 0.001, value 0.9) and a validation study by hand: its preset
+    (agent=ppo_tuned, the trial's lr) at objectives 0.5 and 0.7 on two fresh seeds, its base at 0.4
+    and 0.6, one run unfinished: the preset is marked as the best trial's values and fell by 0.3."""
+    from results import optuna_report
+    study = optuna.create_study(study_name="s", direction="maximize", storage=open_storage(str(tmp_path / "j")))
+    lr = FloatDistribution(1e-5, 1e-2, log=True)
+    for value, x in ((0.9, 0.001), (0.5, 0.0003)):
+        study.add_trial(optuna.trial.create_trial(params={"agent.lr": x}, distributions={"agent.lr": lr}, value=value))
+    val = tmp_path / "validate"
+    for preset, lr_value, seed, objective in (("ppo_tuned", 0.001, 100, 0.5), ("ppo_tuned", 0.001, 101, 0.7),
+                                              ("ppo", 0.0003, 100, 0.4), ("ppo", 0.0003, 101, 0.6),
+                                              ("ppo", 0.0003, 102, None)):
+        run = val / f"agent={preset},seed={seed}"
+        (run / ".hydra").mkdir(parents=True)
+        (run / ".hydra" / "config.yaml").write_text(f"seed: {seed}\nagent:\n  name: ppo\n  lr: {lr_value}\n")
+        (run / ".hydra" / "overrides.yaml").write_text(f"- agent={preset}\n- seed={seed}\n")
+        if objective is not None:
+            (run / "summary.json").write_text(json.dumps({"status": "finished", "objective": objective}))
+    out = tmp_path / "report"
+    assert optuna_report.main([str(tmp_path / "j"), "--out", str(out), "--validation", str(val)]) == 0
+    text = (out / "best.md").read_text()
+    assert text == capsys.readouterr().out
+    rows = [[c.strip() for c in line.split("|")[1:-1]] for line in text.split("On fresh seeds")[1].splitlines()
+            if line.startswith("| agent")]
+    assert [r[:2] for r in rows] == [["agent=ppo", "2"], ["agent=ppo_tuned (the best trial's values)", "2"]]
+    assert [r[2].split()[0] for r in rows] == ["0.500", "0.600"] and [r[3] for r in rows] == ["+0.400", "+0.300"]
+    assert "1 of the 5 runs are not finished and are left out." in text
+    assert "The best trial's values (`agent=ppo_tuned`) fell by 0.300 on fresh seeds." in text
+    bad = optuna_report.main([str(tmp_path / "j"), "--out", str(out), "--validation", str(tmp_path / "none")])
+    assert bad == 2 and "no such directory" in capsys.readouterr().err

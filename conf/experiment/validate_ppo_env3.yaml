@@ -6,6 +6,7 @@
 #   python -m results.tuned runs/studies/search_ppo_hyperband_env3 --group agent --base ppo --name ppo_tuned_hyperband
 #   python run.py -m +experiment=validate_ppo_env3 hydra/launcher=joblib hydra.launcher.n_jobs=2 sim.nthread=1
 #   python compare.py runs/studies/validate_ppo_env3 --level 0.8 --baseline agent=ppo
+#   python -m results.optuna_report runs/studies/search_ppo_env3/optuna.journal --out runs/studies/search_ppo_env3/optuna --validation runs/studies/validate_ppo_env3
 defaults:
   - /search_space/task: ppo
 

@@ -6,6 +6,7 @@
 #   python -m results.tuned runs/studies/search_shaping_env2 --group reward --base progress --name progress_tuned
 #   python run.py -m +experiment=validate_shaping_env2 hydra/launcher=joblib hydra.launcher.n_jobs=2 sim.nthread=1
 #   python compare.py runs/studies/validate_shaping_env2 --level 0.5 --baseline reward=shaped
+#   python -m results.optuna_report runs/studies/search_shaping_env2/optuna.journal --out runs/studies/search_shaping_env2/optuna --validation runs/studies/validate_shaping_env2
 defaults:
   - /search_space/task: shaping
 
