@@ -177,12 +177,13 @@ def pruning_check(study) -> str:
     text = ("\nPruning, checked on the completed trials:\n\n| pruned at episode | trials pruned there "
             "| completed trials evaluated there | Spearman rho, that evaluation against the final value |\n"
             "|---|---|---|---|\n")
-    for step in sorted({max(t.intermediate_values) for t in pruned}):
+    ends = [max(t.intermediate_values) for t in pruned]  # the episode of each pruned trial's last evaluation
+    for step in sorted(set(ends)):
         there = [(t.intermediate_values[step], t.value) for t in done if step in t.intermediate_values]
         rho = math.nan
         if len(there) >= 3 and len({a for a, _ in there}) > 1 and len({b for _, b in there}) > 1:
             rho = stats.spearmanr(*zip(*there)).statistic
-        text += (f"| {step} | {sum(max(t.intermediate_values) == step for t in pruned)} | {len(there)} "
+        text += (f"| {step} | {ends.count(step)} | {len(there)} "
                  f"| {'n/a' if math.isnan(rho) else f'{rho:.2f}'} |\n")
     text += "\n| parameter | pruned trials | completed trials | rank-sum p |\n|---|---|---|---|\n"
     for key in sorted({k for t in pruned + done for k in t.params}):
@@ -240,13 +241,12 @@ def validation(study, dirs: list) -> str:
     fell = []
     for name, members in sorted(conditions.items()):
         x = [r.summary["objective"] for r in members]
-        lo, hi = bootstrap_ci(x)
+        mean, (lo, hi) = float(np.mean(x)), bootstrap_ci(x)
         mine = all(holds(r, best.params) for r in members)
         if mine:
-            fell.append((name, best.value - float(np.mean(x))))
+            fell.append((name, best.value - mean))
         mark = " (the best trial's values)" if mine else ""
-        text += (f"| {name}{mark} | {len(x)} | {np.mean(x):.3f} "
-                 f"[{lo:.2f}, {hi:.2f}] | {best.value - np.mean(x):+.3f} |\n")
+        text += f"| {name}{mark} | {len(x)} | {mean:.3f} [{lo:.2f}, {hi:.2f}] | {best.value - mean:+.3f} |\n"
     if len(done) < len(runs):
         text += f"\n{len(runs) - len(done)} of the {len(runs)} runs are not finished and are left out.\n"
     text += ("".join(f"\nThe best trial's values (`{n}`) {'fell' if d >= 0 else 'rose'} by {abs(d):.3f} on fresh seeds.\n"
