@@ -27,7 +27,9 @@ Printed as Markdown; with --out DIR also crossplay.md, crossplay.csv (one row pe
 crossplay_pairs.csv (one row per attacker run and defender member, written as each pair ends) and
 crossplay.png (a heat map). A study's matrix is long (an hour or more, estimated), so --resume
 continues one that stopped: the pairs DIR's crossplay_pairs.csv holds for the same --episodes and
---seed are read back, not played again (every run is finished, so a pair's result does not change).
+--seed are read back, not played again (every run is finished, so a pair's result does not change),
+and --jobs N plays pairs in N processes side by side (one per core: --jobs 2 on two cores); every
+pair plays at one torch thread, so its result is the same whatever --jobs.
 Every run needs its checkpoints/last.pt (a published copy has none: use the study's own run
 directories, or restore a study published with --resumable, whose store keeps finished runs' policies).
 """
@@ -185,6 +187,30 @@ def play(attacker_run: Path, attackers: tuple, member, episodes: int, seed: int,
     return float(success.mean())
 
 
+_PLAYERS = []  # what a forked worker reads: the players, set before its pool starts
+_DEFENDERS = {}  # each process's learned defenders, loaded once
+
+
+def _play_one(task) -> tuple:
+    k, i, member, episodes, seed = task
+    _, _, r, cfg, agent = _PLAYERS[i]
+    return k, play(r.path, (cfg, agent), member, episodes, seed, _DEFENDERS)
+
+
+def played(todo: list, players: list, episodes: int, seed: int, jobs: int):
+    """(index into pairs, success rate) for each pair of todo as it ends, played in `jobs`
+    processes forked from this one (each pair's result is the same in any of them: every pair
+    plays at one torch thread, its episode starts fixed by its attacker run and seed)."""
+    _PLAYERS[:] = players
+    tasks = [(k, i, member, episodes, seed) for k, i, member in todo]
+    if jobs == 1 or len(tasks) < 2:
+        yield from map(_play_one, tasks)
+        return
+    import multiprocessing
+    with multiprocessing.get_context("fork").Pool(min(jobs, len(tasks))) as pool:
+        yield from pool.imap_unordered(_play_one, tasks)
+
+
 def own_pairs(pairs: list, groups: dict) -> list:
     """The pairs of a self-play run's attackers against its own defenders: trained together, so
     they say how the two met in training, not how the attackers fare against strangers."""
@@ -274,9 +300,11 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, help="a directory for crossplay.md, .csv, _pairs.csv and .png")
     p.add_argument("--resume", action="store_true",
                    help="read back the pairs --out's crossplay_pairs.csv holds for these --episodes and --seed")
+    p.add_argument("--jobs", type=int, default=1, help="processes playing pairs side by side, one per core (1)")
     p.add_argument("--baseline", help="a row (its label, or a text only it contains): each other row's difference from it")
     args = p.parse_args(argv)
     from config_error import ConfigError
+    import torch
     from curriculum.evaluation import saved_policy
     from curriculum.kernels import pin_for_runs
     from curriculum.provenance import run_config
@@ -284,6 +312,8 @@ def main(argv=None) -> int:
     try:
         if args.episodes < 1:
             raise ConfigError(f"--episodes {args.episodes}: must be >= 1")
+        if args.jobs < 1:
+            raise ConfigError(f"--jobs {args.jobs}: must be >= 1 (processes playing pairs side by side)")
         if args.resume and not args.out:
             raise ConfigError("--resume continues the crossplay_pairs.csv of an --out directory: give --out")
         log = args.out / "crossplay_pairs.csv" if args.out else None
@@ -295,11 +325,12 @@ def main(argv=None) -> int:
                                "--attackers: a scripted attacker plays the final tasks of attacker runs; "
                                "give at least one run or study directory beside it")
         label_conditions(runs)
+        torch.set_num_threads(1)  # a pair's result the same whatever --jobs (and fork-safe)
         runs.sort(key=lambda r: (r.condition, r.config.get("seed")))
         groups = defender_groups(args.defenders)
         learned = [member[1] for members in groups.values() for member in members if member[0] == "learned"]
         pin_for_runs([r.config for r in runs] + [run_config(path) for path in learned])
-        pairs, cache, players, reused = [], {}, [], 0
+        pairs, players, reused = [], [], 0
         for r in runs:  # players (row, id, run, config, policy): each run's attackers, then the scripted ones
             cfg, _, agent = saved_policy(r.path, defenders=0, opponents="still")  # once per attacker run
             players.append((r.condition, str(r.path), r, cfg, agent))
@@ -311,7 +342,8 @@ def main(argv=None) -> int:
             write_atomic(log, pairs_csv(list(done.values())))
             f = open(log, "a", newline="")
             writer = csv.DictWriter(f, fieldnames=PAIR_COLUMNS)
-        for row, who, r, cfg, agent in players:
+        todo, labels = [], {}  # (index into pairs, player, member): the pairs to play, in the matrix's order
+        for i, (row, who, r, cfg, agent) in enumerate(players):
             for name, members in groups.items():
                 for member in members:
                     defender = str(member[1]) if member[0] == "learned" else name
@@ -320,14 +352,18 @@ def main(argv=None) -> int:
                     if (who, defender) in done:
                         pairs.append({**pair, "success_rate": done[who, defender]["success_rate"]})
                         reused += 1
-                        continue
-                    pairs.append({**pair, "success_rate": play(r.path, (cfg, agent), member, args.episodes,
-                                                               args.seed, cache)})
-                    if log:
-                        writer.writerow(pairs[-1])
-                        f.flush()
-                print(f"{who if row != r.condition else r.path.name} vs {name}: "
-                      f"{np.mean([q['success_rate'] for q in pairs[-len(members):]]):.3f}", file=sys.stderr)
+                    else:
+                        pairs.append(pair)
+                        todo.append((len(pairs) - 1, i, member))
+                        labels[len(pairs) - 1] = (f"{who if row != r.condition else r.path.name} vs {name}"
+                                                  + (f" {member[1].name}" if member[0] == "learned" else ""))
+        for k, rate in played(todo, players, args.episodes, args.seed, args.jobs):  # as each pair ends
+            q = pairs[k] | {"success_rate": rate}
+            pairs[k] = q
+            if log:
+                writer.writerow(q)
+                f.flush()
+            print(f"{labels[k]}: {rate:.3f}", file=sys.stderr)
         if args.resume:
             print(f"crossplay: {reused} of {len(pairs)} pairs read back from {log}", file=sys.stderr)
     except (CompareError, ConfigError, RunDirError) as e:

@@ -408,6 +408,12 @@ def test_crossplay_plays_every_attacker_run_against_every_defender_member_and_re
     assert "14 of 16 pairs read back" in res.stderr
     again = rows(out / "crossplay_pairs.csv")
     assert again[0] == {**pairs[0], "success_rate": "0.125"} and again[1:] == pairs[1:]  # played again alike
+    # two processes side by side play every pair alike
+    res = run(["results.crossplay", "--attackers", str(sp), "relay", "--defenders", str(sp), "still", "keeper+chase@0.5",
+               "--episodes", "3", "--out", str(tmp_path / "jobs"), "--jobs", "2", "--baseline", "relay"], script="-m")
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert rows(tmp_path / "jobs" / "crossplay_pairs.csv") == pairs
+    assert (tmp_path / "jobs" / "crossplay.md").read_text() == table
     # a study's directory as defenders: its self-play runs play, the run against cones is left out, said
     res = run(["results.crossplay", "--attackers", str(finished / "still"), "--defenders", str(finished),
                "--episodes", "1", "--out", str(tmp_path / "study")], script="-m")
@@ -419,6 +425,7 @@ def test_crossplay_plays_every_attacker_run_against_every_defender_member_and_re
                         (["--defenders", "kicker@1"], "'kicker' is neither a directory nor a scripted opponent"),
                         (["--defenders", "chase@fast"], "the speed after @ must be a number"),
                         (["--defenders", "chase", "--episodes", "0"], "--episodes 0: must be >= 1"),
+                        (["--defenders", "chase", "--jobs", "0"], "--jobs 0: must be >= 1"),
                         (["--defenders", "chase", "--resume"], "--resume continues the crossplay_pairs.csv of an --out"),
                         (["--defenders", "chase", "--baseline", "kicker"],
                          "--baseline 'kicker' matches 0 attacker rows; give one of: all runs"),

@@ -10,7 +10,7 @@
 #   python run.py -m +experiment=selfplay_env3 hydra/launcher=joblib hydra.launcher.n_jobs=2 sim.nthread=1
 #   python compare.py runs/studies/selfplay_env3 --level 0.3 --baseline curriculum=cones_only
 #   python -m results.crossplay --attackers runs/studies/selfplay_env3 relay --defenders runs/studies/selfplay_env3 \
-#       still chase@0.5 chase@1 keeper+chase@1 --baseline cones_only --out runs/studies/selfplay_env3/crossplay
+#       still chase@0.5 chase@1 keeper+chase@1 --baseline cones_only --out runs/studies/selfplay_env3/crossplay --jobs 2
 defaults:
   - override /env: env4
   - override /reward: shaped
