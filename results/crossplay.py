@@ -24,7 +24,8 @@ from it, per column and in the mean: a 95% bootstrap CI over the two rows' runs 
 permutation test's p (unpaired, as compare.py without --paired).
 
 Printed as Markdown; with --out DIR also crossplay.md, crossplay.csv (one row per cell),
-crossplay_pairs.csv (one row per attacker run and defender member, written as each pair ends) and
+crossplay_pairs.csv (one row per attacker run and defender member, written as each pair ends, with
+the CPU that played it) and
 crossplay.png (a heat map). A study's matrix is long (an hour or more, estimated), so --resume
 continues one that stopped: the pairs DIR's crossplay_pairs.csv holds for the same --episodes and
 --seed are read back, not played again (every run is finished, so a pair's result does not change),
@@ -56,7 +57,15 @@ CELL_COLUMNS = ["attackers", "defenders", "success", "ci_low", "ci_high", "attac
                 "baseline", "diff", "diff_ci_low", "diff_ci_high", "diff_p"]
 MEAN = "mean"  # the column of each run's mean over the defender groups
 PAIR_COLUMNS = ["attackers", "attacker_run", "seed", "defenders", "defender", "episodes", "crossplay_seed",
-                "success_rate"]
+                "success_rate", "cpu"]
+
+
+def cpu_kind() -> str:
+    """The CPU a pair is played on, as `model (torch's kernel capability)`: outside the cross-CPU
+    mode a policy's forward pass, so a pair's result, can differ in its last bits between kinds."""
+    from curriculum.provenance import cpu
+    here = cpu()
+    return f"{here['model']} ({here['torch_capability']})"
 
 
 def played_pairs(path: Path, episodes: int, seed: int) -> dict:
@@ -330,7 +339,7 @@ def main(argv=None) -> int:
         groups = defender_groups(args.defenders)
         learned = [member[1] for members in groups.values() for member in members if member[0] == "learned"]
         pin_for_runs([r.config for r in runs] + [run_config(path) for path in learned])
-        pairs, players, reused = [], [], 0
+        pairs, players, reused, here = [], [], 0, cpu_kind()
         for r in runs:  # players (row, id, run, config, policy): each run's attackers, then the scripted ones
             cfg, _, agent = saved_policy(r.path, defenders=0, opponents="still")  # once per attacker run
             players.append((r.condition, str(r.path), r, cfg, agent))
@@ -350,7 +359,7 @@ def main(argv=None) -> int:
                     pair = {"attackers": row, "attacker_run": who, "seed": r.config.get("seed"), "defenders": name,
                             "defender": defender, "episodes": args.episodes, "crossplay_seed": args.seed}
                     if (who, defender) in done:
-                        pairs.append({**pair, "success_rate": done[who, defender]["success_rate"]})
+                        pairs.append({**pair, **{k: done[who, defender][k] for k in ("success_rate", "cpu")}})
                         reused += 1
                     else:
                         pairs.append(pair)
@@ -358,14 +367,17 @@ def main(argv=None) -> int:
                         labels[len(pairs) - 1] = (f"{who if row != r.condition else r.path.name} vs {name}"
                                                   + (f" {member[1].name}" if member[0] == "learned" else ""))
         for k, rate in played(todo, players, args.episodes, args.seed, args.jobs):  # as each pair ends
-            q = pairs[k] | {"success_rate": rate}
+            q = pairs[k] | {"success_rate": rate, "cpu": here}
             pairs[k] = q
             if log:
                 writer.writerow(q)
                 f.flush()
             print(f"{labels[k]}: {rate:.3f}", file=sys.stderr)
         if args.resume:
-            print(f"crossplay: {reused} of {len(pairs)} pairs read back from {log}", file=sys.stderr)
+            elsewhere = sorted({q["cpu"] for q in done.values()} - {here})
+            print(f"crossplay: {reused} of {len(pairs)} pairs read back from {log}"
+                  + (f"; some played on another CPU kind ({', '.join(elsewhere)}), this one is {here}" if elsewhere else ""),
+                  file=sys.stderr)
     except (CompareError, ConfigError, RunDirError) as e:
         print(f"crossplay: error: {e}", file=sys.stderr)
         return 2

@@ -399,15 +399,19 @@ def test_crossplay_plays_every_attacker_run_against_every_defender_member_and_re
     assert (out / "crossplay.png").stat().st_size > 1000
     # --resume after a stop: the pairs held for these --episodes are read back, the others played again
     lines = (out / "crossplay_pairs.csv").read_text().splitlines()
-    lines[1] = lines[1].rsplit(",", 1)[0] + ",0.125"  # read back, not played: it stays
+    from curriculum.provenance import cpu
+    here = f"{cpu()['model']} ({cpu()['torch_capability']})"
+    assert {p["cpu"] for p in pairs} == {here}  # the CPU that played each pair
+    lines[1] = lines[1].rsplit(",", 2)[0] + ",0.125,Other CPU (AVX512)"  # read back, not played: it stays, as it was
     lines[2] = lines[2].replace(",3,0,", ",99,0,")  # played with other --episodes: played again
     (out / "crossplay_pairs.csv").write_text("\n".join(lines[:-1]) + "\n" + lines[-1][:9])  # the last cut short
     res = run(["results.crossplay", "--attackers", str(sp), "relay", "--defenders", str(sp), "still", "keeper+chase@0.5",
                "--episodes", "3", "--out", str(out), "--resume"], script="-m")
     assert res.returncode == 0, res.stderr[-2000:]
-    assert "14 of 16 pairs read back" in res.stderr
+    assert f"14 of 16 pairs read back from {out / 'crossplay_pairs.csv'}; some played on another CPU kind " \
+        f"(Other CPU (AVX512)), this one is {here}" in res.stderr
     again = rows(out / "crossplay_pairs.csv")
-    assert again[0] == {**pairs[0], "success_rate": "0.125"} and again[1:] == pairs[1:]  # played again alike
+    assert again[0] == {**pairs[0], "success_rate": "0.125", "cpu": "Other CPU (AVX512)"} and again[1:] == pairs[1:]
     # two processes side by side play every pair alike
     res = run(["results.crossplay", "--attackers", str(sp), "relay", "--defenders", str(sp), "still", "keeper+chase@0.5",
                "--episodes", "3", "--out", str(tmp_path / "jobs"), "--jobs", "2", "--baseline", "relay"], script="-m")
