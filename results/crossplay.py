@@ -364,8 +364,8 @@ def main(argv=None) -> int:
                     else:
                         pairs.append(pair)
                         todo.append((len(pairs) - 1, i, member))
-                        labels[len(pairs) - 1] = (f"{who if row != r.condition else r.path.name} vs {name}"
-                                                  + (f" {member[1].name}" if member[0] == "learned" else ""))
+                        labels[len(pairs) - 1] = (f"{who if row != r.condition else r.path.name} vs "
+                                                  f"{member[1].name if member[0] == 'learned' else name}")
         for k, rate in played(todo, players, args.episodes, args.seed, args.jobs):  # as each pair ends
             q = pairs[k] | {"success_rate": rate, "cpu": here}
             pairs[k] = q
