@@ -259,7 +259,8 @@ def matrix(pairs: list, rows: list, groups: dict, episodes: int, baseline: str =
     return cells
 
 
-def markdown(cells: list, rows: list, cols: list, episodes: int, baseline: str = None, own: list = ()) -> str:
+def markdown(cells: list, rows: list, cols: list, episodes: int, baseline: str = None, own: list = (),
+             fixed: list = ()) -> str:
     cell = {(c["attackers"], c["defenders"]): c for c in cells}
     head = f"| attackers | runs | {' | '.join(cols)} | {MEAN} |\n|---|---|{'---|' * (len(cols) + 1)}\n"
     line = lambda a, show: f"| {a} | {cell[a, MEAN]['attacker_runs']} | {' | '.join(show(cell[a, d]) for d in [*cols, MEAN])} |\n"
@@ -267,6 +268,10 @@ def markdown(cells: list, rows: list, cols: list, episodes: int, baseline: str =
             f"[95% bootstrap CI over them], {episodes} episodes per run and member; {MEAN}: each run's mean "
             "over the groups.\n\n" + head)
     text += "".join(line(a, lambda c: f"{c['success']:.3f} [{c['ci_low']:.2f}, {c['ci_high']:.2f}]") for a in rows)
+    if fixed:  # a scripted attacker is one policy: its "runs" are the attacker runs' starts, not seeds
+        text += (f"\nScripted attackers ({', '.join(f'`{a}`' for a in fixed)}): each a fixed policy played from "
+                 "every attacker run's episode starts, so a row's runs are those starts, and its CI (and a p "
+                 "against it) measure how the starts spread, not how seeds do.\n")
     if own:
         text += (f"\nLeft out of the cells: the {len(own)} pairs of a self-play run's attackers against its own "
                  f"defenders, trained together (their mean success {np.mean([q['success_rate'] for q in own]):.3f}).\n")
@@ -383,7 +388,8 @@ def main(argv=None) -> int:
         return 2
     own = own_pairs(pairs, groups)
     cells = matrix([q for q in pairs if q not in own], rows, groups, args.episodes, baseline)
-    text = markdown(cells, rows, list(groups), args.episodes, baseline, own)
+    text = markdown(cells, rows, list(groups), args.episodes, baseline, own,
+                    [row for row, _, _ in scripted_rows])
     print(text, end="")
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)

@@ -384,6 +384,8 @@ def test_crossplay_plays_every_attacker_run_against_every_defender_member_and_re
     assert len(own) == 2 and f"the 2 pairs of a self-play run's attackers against its own defenders, trained together " \
         f"(their mean success {np.mean(own):.3f})" in (out / "crossplay.md").read_text()
     assert "Differences from the attackers `relay (scripted)`" in (out / "crossplay.md").read_text()
+    assert "Scripted attackers (`relay (scripted)`): each a fixed policy played from every attacker run's episode " \
+        "starts, so a row's runs are those starts" in (out / "crossplay.md").read_text()
     cells = [c for c in cells if c["defenders"] != "mean"]
     # (2 attacker runs + the scripted relay on each run's starts) x (2 learned defender runs + 2 scripted settings)
     assert len(pairs) == 16 and {p["defenders"] for p in pairs} == {"sp", "still", "keeper+chase@0.5"}
@@ -424,6 +426,7 @@ def test_crossplay_plays_every_attacker_run_against_every_defender_member_and_re
     assert res.returncode == 0, res.stderr[-2000:]
     assert {p["defender"] for p in rows(tmp_path / "study" / "crossplay_pairs.csv")} == {str(sp / "0"), str(sp / "1")}
     assert "1 of its 3 finished runs have no learned defenders and are left out" in res.stderr
+    assert "Scripted attackers" not in (tmp_path / "study" / "crossplay.md").read_text()  # none given
     still = finished / "still"
     for bad, needle in ((["--defenders", str(still)], "no stage of its curriculum has learned defenders"),
                         (["--defenders", "kicker@1"], "'kicker' is neither a directory nor a scripted opponent"),
