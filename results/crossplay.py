@@ -379,7 +379,7 @@ def main(argv=None) -> int:
                 f.flush()
             print(f"{labels[k]}: {rate:.3f}", file=sys.stderr)
         if args.resume:
-            elsewhere = sorted({q["cpu"] for q in done.values()} - {here})
+            elsewhere = sorted({q["cpu"] for q in pairs} - {here})  # of the pairs read back: played ones are here
             print(f"crossplay: {reused} of {len(pairs)} pairs read back from {log}"
                   + (f"; some played on another CPU kind ({', '.join(elsewhere)}), this one is {here}" if elsewhere else ""),
                   file=sys.stderr)
