@@ -1,0 +1,5 @@
+- seed=4
+- curriculum=to_selfplay
+- +experiment=selfplay_env3
+- sim.nthread=1
+- progress=False
