@@ -26,7 +26,7 @@ permutation test's p (unpaired, as compare.py without --paired).
 Printed as Markdown; with --out DIR also crossplay.md, crossplay.csv (one row per cell),
 crossplay_pairs.csv (one row per attacker run and defender member, written as each pair ends, with
 the CPU that played it) and
-crossplay.png (a heat map). A study's matrix is long (an hour or more, estimated), so --resume
+crossplay.png (a heat map, the mean column last). A study's matrix is long (an hour or more, estimated), so --resume
 continues one that stopped: the pairs DIR's crossplay_pairs.csv holds for the same --episodes and
 --seed are read back, not played again (every run is finished, so a pair's result does not change),
 and --jobs N plays pairs in N processes side by side (one per core: --jobs 2 on two cores); every
@@ -284,9 +284,11 @@ def markdown(cells: list, rows: list, cols: list, episodes: int, baseline: str =
 
 
 def heat_map(cells: list, rows: list, cols: list, path: Path) -> None:
+    """The matrix with its `mean` column last, set apart by a line (the column a verdict reads)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    cols = [*cols, "mean"]
     grid = np.array([[next(c["success"] for c in cells if c["attackers"] == r and c["defenders"] == d)
                       for d in cols] for r in rows])
     fig, ax = plt.subplots(figsize=(1.6 + 1.3 * len(cols), 1.2 + 0.6 * len(rows)))
@@ -294,6 +296,7 @@ def heat_map(cells: list, rows: list, cols: list, path: Path) -> None:
     for i in range(len(rows)):
         for j in range(len(cols)):
             ax.text(j, i, f"{grid[i, j]:.2f}", ha="center", va="center", color="w" if grid[i, j] < 0.6 else "k")
+    ax.axvline(len(cols) - 1.5, color="w", lw=3)
     ax.set_xticks(range(len(cols)), cols, rotation=30, ha="right")
     ax.set_yticks(range(len(rows)), rows)
     ax.set_xlabel("defenders")
