@@ -1,0 +1,17 @@
+- search=ppo
+- sim.nthread=1
+- progress=False
+- agent.lr=0.00027782518559701496
+- agent.epochs=8
+- agent.minibatches=4
+- agent.ent_coef=0.01
+- agent.gamma=0.98
+- agent.gae_lambda=0.9
+- agent.init_std=0.34992678684582396
+- agent.min_std=0.2
+- agent.squash=tanh
+- agent.clip_value=false
+- agent.bootstrap_truncated=true
+- trial.study='ppo'
+- trial.storage='/work/study2/runs/studies/search_ppo_env3/optuna.journal'
+- trial.number=1

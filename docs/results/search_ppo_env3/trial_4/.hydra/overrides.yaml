@@ -1,0 +1,17 @@
+- search=ppo
+- sim.nthread=1
+- progress=False
+- agent.lr=0.0001793351630911961
+- agent.epochs=4
+- agent.minibatches=4
+- agent.ent_coef=0.0
+- agent.gamma=0.99
+- agent.gae_lambda=0.9
+- agent.init_std=0.9590899079332751
+- agent.min_std=0.1
+- agent.squash=clip
+- agent.clip_value=true
+- agent.bootstrap_truncated=false
+- trial.study='ppo'
+- trial.storage='/work/study2/runs/studies/search_ppo_env3/optuna.journal'
+- trial.number=4
