@@ -288,7 +288,7 @@ def heat_map(cells: list, rows: list, cols: list, path: Path) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    cols = [*cols, "mean"]
+    cols = [*cols, MEAN]
     grid = np.array([[next(c["success"] for c in cells if c["attackers"] == r and c["defenders"] == d)
                       for d in cols] for r in rows])
     fig, ax = plt.subplots(figsize=(1.6 + 1.3 * len(cols), 1.2 + 0.6 * len(rows)))
