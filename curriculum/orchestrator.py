@@ -91,7 +91,9 @@ class Orchestrator:
                  report: Optional[Callable[[int, float], None]] = None):
         self.cfg, self.run_dir = cfg, Path(run_dir)
         self.report = report  # called as report(scheduled_episode, eval_success_rate) after each eval
-        self.digest = digest(cfg)  # a study run again recognises this run by it (curriculum/restart.py)
+        # as plain data once: every checkpoint records it, and converting costs 0.1 s a time
+        self.config = full_config(cfg)
+        self.digest = digest(self.config)  # a study run again recognises this run by it (curriculum/restart.py)
         self.stages = scaled_stages(cfg.curriculum)
         # per stage: its own tasks, then (with rehearse) every earlier stage's; Events.task indexes this list
         own = [stage_tasks(cfg.env, s, n) for n, s in self.stages]
@@ -149,7 +151,7 @@ class Orchestrator:
                 self.resume_point = checkpoint
         # the views first: one that cannot start (a bad tracking URI) stops the run before it writes
         self.log = make_logger(cfg.logger, self.run_dir, [(n, s.window) for n, s in self.stages],
-                               _flat(full_config(cfg)), tuple(column_kinds()))
+                               _flat(self.config), tuple(column_kinds()))
         self.provenance = provenance.record(self.run_dir, cfg.sim.nthread, cfg.sim.torch_threads,
                                             resumed=checkpoint is not None)
         # rows the checkpoint accounts for are kept; later ones are replayed (0 on a fresh run)
@@ -527,7 +529,7 @@ class Orchestrator:
         self.state["wall"] = time.time() - self.t0
         checkpoints.save(self.run_dir, {
             "progress": self.state, "agent": self.agent.state_dict(), "layout": self.layout,
-            "config": full_config(self.cfg), "config_digest": self.digest,
+            "config": self.config, "config_digest": self.digest,
             "env": env.state_dict() if hasattr(env, "state_dict") else None,
             "obs": obs, "acc": acc, "length": length, "promotion": None if promo is None else promo.state_dict(),
             "mid_stage": env is not None,

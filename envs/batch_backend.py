@@ -22,15 +22,22 @@ from opponents import Scene, Team
 
 _VEL = mujoco.mjtStage.mjSTAGE_VEL.value
 _NONE = mujoco.mjtStage.mjSTAGE_NONE.value
-# compiled scenarios by repr(EnvConfig), a few per process: a run builds one environment to train
-# and one per evaluation, all of one model, and building and compiling the MJCF is most of their
-# start-up (each Batch steps a copy of the model; the template itself is only read)
+# compiled scenarios by model_key, a few per process: a run builds one environment to train and
+# one per evaluation, mostly of one model, and building and compiling the MJCF is most of their
+# start-up (each Batch steps a copy of the model; the template is only read for its structure:
+# ids, sensors, the arena's lines)
 _TEMPLATES: dict = {}
 _KEEP = 8
 
 
+def model_key(cfg: EnvConfig) -> tuple:
+    """The fields envs/scene.py builds the MJCF from: configs equal in these compile one model
+    (start regions, time limits, opponents' policies and the observation are the run's own)."""
+    return cfg.defenders, cfg.pin_defenders, tuple(cfg.pitch_size), cfg.control_timestep, cfg.physics_timestep
+
+
 def _template(cfg: EnvConfig) -> ComposerScenario:
-    key = repr(cfg)
+    key = model_key(cfg)
     if key not in _TEMPLATES:
         if len(_TEMPLATES) >= _KEEP:
             _TEMPLATES.pop(next(iter(_TEMPLATES))).env.close()

@@ -1,12 +1,14 @@
 """Run stepwise's programs for tests without paying their imports every time.
 
 A server process imports what the programs import (torch and its compiler front end, which torch's
-optimizers load on first use, MuJoCo, dm_control's soccer, Hydra and its plugins, Optuna) and then,
+optimizers load on first use, MuJoCo, dm_control's soccer, Hydra and its plugins, Optuna), compiles
+the soccer scenes every env preset plays (envs/batch_backend.py's cache of them) and then,
 per command, forks a child that runs the program as `python <script> <args>` would: its own process
 with its own pid, exit status, argv, working directory, environment, stdout and stderr, its
-non-daemon threads joined and its exit handlers run at the end. Only the imports are shared, and the
-server never runs a torch operation or starts a thread, so forking it is safe. About 5 s of every
-run.py's start-up here; tests/cli.py's `run` and tests/test_readme.py use it, and `start` for a run
+non-daemon threads joined and its exit handlers run at the end. Only the imports and the compiled
+scenes (read, never stepped) are shared, and the server never runs a torch operation or starts a
+thread, so forking it is safe. The imports are about 5 s of every run.py's start-up here, and
+each scene about 0.5 s. tests/cli.py's `run` and tests/test_readme.py use it, and `start` for a run
 a test signals or kills while it runs (from a second server, which does not wait for it). `python()`
 is an executable for a script a test runs that starts the programs itself (continue_studies.sh's PY):
 a third server, on a Unix socket, runs each of its invocations with the invoker's own stdio.
@@ -94,6 +96,14 @@ def _imports() -> None:
     # as tests/test_curricula.py's new promotion rule is, needs that order)
     from hydra.core.plugins import Plugins
     Plugins.instance()
+    # the scenes of the shipped scenarios compiled (0, 1 and 2 defenders: every env preset's model),
+    # which each run's environments would otherwise build and compile again (about 0.5 s each;
+    # envs/batch_backend.py keeps them by model_key). envs and opponents are imported for it; no
+    # test registers into their registries before a program reads them
+    from envs.batch_backend import _template
+    from envs.config import EnvConfig
+    for defenders in (0, 1, 2):
+        _template(EnvConfig(defenders=defenders))
 
 
 def serve() -> None:

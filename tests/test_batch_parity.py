@@ -1,5 +1,7 @@
 """The batch backend reproduces composer: same seed and actions -> same observations,
 events and episode ends, for 0, 1 and 2 defenders, across auto-resets."""
+from dataclasses import fields, replace
+
 import numpy as np
 import pytest
 
@@ -115,4 +117,49 @@ def test_environments_of_one_scenario_share_its_compiled_model_and_nothing_else(
         for k in EVENT_KEYS:
             np.testing.assert_array_equal(getattr(e2, k), getattr(e3, k), err_msg=f"{k} at step {t}")
         done += int(e2.done.sum())
+    assert done >= 4  # episodes ended and reset along the way
+
+
+def test_configs_equal_in_the_model_key_share_one_model_and_play_as_on_their_own_compile():
+    """batch_backend.model_key leaves out what the MJCF is not built from: a config that differs
+    in every other field compiles the same model, and its environment on the template another
+    config compiled plays exactly as on a compile of its own. A field added to envs/scene.py's
+    build and not to the key fails here."""
+    import mujoco
+
+    from envs import batch_backend
+    from envs.composer_backend import ComposerScenario
+    base = busy_env3(2)
+    other = replace(base, name="other", max_defenders=3, success="goal", ball_out="end", time_limit=1.0,
+                    history_obs=False, opponents="chase", opponent_speed=0.5,
+                    start=replace(base.start, ball_at_attacker=False, min_separation=1.0))
+    assert [f.name for f in fields(EnvConfig) if getattr(base, f.name) == getattr(other, f.name)] == [
+        "defenders", "pin_defenders", "control_timestep", "physics_timestep", "pitch_size"]
+    assert batch_backend.model_key(base) == batch_backend.model_key(other)
+
+    def saved(cfg):
+        scene = ComposerScenario(cfg, 0)  # kept: the physics holds it only weakly
+        model = scene.physics.model._model
+        buf = np.zeros(mujoco.mj_sizeModel(model), np.uint8)
+        mujoco.mj_saveModel(model, None, buf)
+        return buf
+    np.testing.assert_array_equal(saved(base), saved(other))
+    for changed in (replace(base, defenders=1), replace(base, pin_defenders=True), replace(base, pitch_size=[10.0, 8.0]),
+                    replace(base, control_timestep=0.05), replace(base, physics_timestep=0.0025)):
+        assert batch_backend.model_key(changed) != batch_backend.model_key(base)
+    batch_backend._TEMPLATES.clear()
+    BatchVecEnv(base, 2, seed=0, nthread=1)
+    shared = BatchVecEnv(other, 2, seed=3, nthread=1)
+    batch_backend._TEMPLATES.clear()
+    own = BatchVecEnv(other, 2, seed=3, nthread=1)
+    assert own.model is not shared.model
+    np.testing.assert_array_equal(shared.reset(), own.reset())
+    done = 0
+    for t, a in enumerate(np.random.default_rng(2).uniform(-1, 1, (60, 2, 2, 3))):
+        (o1, e1, f1), (o2, e2, f2) = shared.step(a), own.step(a)
+        np.testing.assert_array_equal(o1, o2, err_msg=f"step {t}")
+        np.testing.assert_array_equal(f1, f2, err_msg=f"final obs at step {t}")
+        for k in EVENT_KEYS:
+            np.testing.assert_array_equal(getattr(e1, k), getattr(e2, k), err_msg=f"{k} at step {t}")
+        done += int(e1.done.sum())
     assert done >= 4  # episodes ended and reset along the way

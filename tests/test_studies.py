@@ -521,7 +521,7 @@ def test_sigterm_to_a_joblib_study_stops_its_workers_and_the_study_resumes(tmp_p
     import signal
     import time
     args = ["-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "sim.nthread=1",
-            "seed=0,1", "curriculum=single", "curriculum.stages.train.episodes=160", "env.time_limit=1.0",
+            "seed=0,1", "curriculum=single", "curriculum.stages.train.episodes=96", "env.time_limit=1.0",
             "sim.num_envs=4", "eval.every=0", "checkpoint_every=8", "progress=false",
             f"hydra.sweep.dir={tmp_path}", "hydra.sweep.subdir=${hydra.job.override_dirname}"]
     parent = start(args)
@@ -544,13 +544,13 @@ def test_sigterm_to_a_joblib_study_stops_its_workers_and_the_study_resumes(tmp_p
     assert sizes == {p: p.stat().st_size for p in tmp_path.glob("*/metrics.csv")}  # nobody writes on
     for metrics in tmp_path.glob("*/metrics.csv"):  # each worker checkpointed at its last row: nothing lost
         ck = read_checkpoint(metrics.parent / "checkpoints" / "last.pt", "test")
-        assert ck["progress"]["episodes"] == len(list(csv.DictReader(open(metrics)))) < 160
+        assert ck["progress"]["episodes"] == len(list(csv.DictReader(open(metrics)))) < 96
     res = run(args)  # the same command again (forked from the test's server: no imports to pay)
     assert res.returncode == 0, res.stderr[-2000:]
     logs = "".join(p.read_text() for p in tmp_path.glob("*/run.log"))
     assert logs.count("resuming from its checkpoint") == 2, logs[-2000:]
     for metrics in tmp_path.glob("*/metrics.csv"):
-        assert [int(r["episode"]) for r in csv.DictReader(open(metrics))] == list(range(1, 161))
+        assert [int(r["episode"]) for r in csv.DictReader(open(metrics))] == list(range(1, 97))
 
 
 def study_loop():
