@@ -17,15 +17,17 @@ SEARCH = ["-m", "hydra/sweeper=optuna", "hydra.sweeper.sampler.name=random", "hy
 
 
 def test_the_best_trial_becomes_an_agent_option_that_runs_and_validates_against_its_base(tmp_path):
+    # a name of its own: a preset of that name in the project's conf/ would shadow the search path's
     sweep, conf = tmp_path / "search", tmp_path / "conf"
+    assert not (ROOT / "conf" / "agent" / "ppo_found.yaml").exists()
     res = run([*SEARCH, f"hydra.sweep.dir={sweep}"])
     assert res.returncode == 0, res.stderr[-2000:]
     best = optuna.load_study(study_name="stepwise", storage=open_storage(str(sweep / "optuna.journal"))).best_trial
-    tuned = ["results.tuned", str(sweep), "--group", "agent", "--base", "ppo", "--name", "ppo_tuned",
+    tuned = ["results.tuned", str(sweep), "--group", "agent", "--base", "ppo", "--name", "ppo_found",
              "--conf", str(conf)]
     res = run(tuned, script="-m")
     assert res.returncode == 0, res.stderr[-2000:]
-    written = (conf / "agent" / "ppo_tuned.yaml").read_text()
+    written = (conf / "agent" / "ppo_found.yaml").read_text()
     preset = yaml.safe_load(written)
     assert preset == {"defaults": ["ppo", "_self_"], "lr": best.params["agent.lr"],
                       "init_std": best.params["agent.init_std"]}
@@ -34,7 +36,7 @@ def test_the_best_trial_becomes_an_agent_option_that_runs_and_validates_against_
     # the validation study runs it against its base on a seed the search never ran: the trial's
     # values, the rest of agent=ppo's (FEW_EPOCHS aside)
     study, searchpath = tmp_path / "validate", f"hydra.searchpath=[file://{conf}]"
-    res = run(["-m", "+experiment=validate_ppo_env3", searchpath, "seed=100", "agent=ppo_tuned,ppo",
+    res = run(["-m", "+experiment=validate_ppo_env3", searchpath, "seed=100", "agent=ppo_found,ppo",
                *FEW_EPOCHS, *TINY_SINGLE, f"hydra.sweep.dir={study}"])
     assert res.returncode == 0, res.stderr[-2000:]
     jobs = {}
@@ -43,13 +45,13 @@ def test_the_best_trial_becomes_an_agent_option_that_runs_and_validates_against_
         agent = yaml.safe_load((summary.parent / ".hydra" / "config.yaml").read_text())["agent"]
         jobs[named["agent"], named["seed"]] = (json.loads(summary.read_text())["status"], agent["name"], agent["lr"],
                                                agent["init_std"], agent["clip_coef"])
-    assert jobs == {("ppo_tuned", "100"): ("finished", "ppo", best.params["agent.lr"], best.params["agent.init_std"], 0.2),
+    assert jobs == {("ppo_found", "100"): ("finished", "ppo", best.params["agent.lr"], best.params["agent.init_std"], 0.2),
                     ("ppo", "100"): ("finished", "ppo", 3.0e-4, 0.6, 0.2)}
     # compare.py reads the conditions by the presets chosen (both agents are named ppo inside)
     res = run([str(study), "--baseline", "agent=ppo", "--no-plots", "--out", str(tmp_path / "cmp")], script="compare.py")
     assert res.returncode == 0, res.stderr[-2000:]
     with open(tmp_path / "cmp" / "results.csv") as f:
-        assert sorted(r["condition"] for r in csv.DictReader(f)) == ["agent=ppo", "agent=ppo_tuned"]
+        assert sorted(r["condition"] for r in csv.DictReader(f)) == ["agent=ppo", "agent=ppo_found"]
 
     # bad input: one line and exit 2, the preset kept
     for args, says in ((tuned, "exists; give another --name, or --force"),
@@ -59,7 +61,7 @@ def test_the_best_trial_becomes_an_agent_option_that_runs_and_validates_against_
                        ([*tuned, "--force", "--trial", "99"], "has no trial 99")):
         res = run(args, script="-m")
         assert res.returncode == 2 and says in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
-    assert (conf / "agent" / "ppo_tuned.yaml").read_text() == written
+    assert (conf / "agent" / "ppo_found.yaml").read_text() == written
 
 
 # each validation study, the search it checks, the group its conditions sweep, its presets' bases
@@ -96,6 +98,9 @@ def test_each_validation_study_plays_its_searchs_task_on_seeds_the_search_never_
                         assert (mine["stages"]["train"].pop("episodes"), theirs["stages"]["train"].pop("episodes")) \
                             == (10000, 5000)
                     assert mine == theirs, (cond, key)
-            if cond in presets:
+            if cond in presets:  # the preset lies on its base: the base's values but those it sets
                 base = compose(config_name="config", overrides=[*head, f"{group}={presets[cond]}"])
-                assert plain(cfg[group]) == plain(base[group])  # the preset lies on its base
+                path = ROOT / "conf" / group / f"{cond}.yaml"  # a committed preset shadows the stand-in
+                own = yaml.safe_load((path if path.exists() else tmp_path / group / f"{cond}.yaml").read_text())
+                assert own.pop("defaults") == [presets[cond], "_self_"]
+                assert plain(cfg[group]) == {**plain(base[group]), **own}

@@ -1,0 +1,17 @@
+- search=ppo
+- sim.nthread=1
+- progress=False
+- agent.lr=0.0007336611568540666
+- agent.epochs=12
+- agent.minibatches=16
+- agent.ent_coef=0.01
+- agent.gamma=0.98
+- agent.gae_lambda=0.9
+- agent.init_std=0.3321455855527526
+- agent.min_std=0.0
+- agent.squash=clip
+- agent.clip_value=true
+- agent.bootstrap_truncated=true
+- trial.study='ppo'
+- trial.storage='/work/study2/runs/studies/search_ppo_env3/optuna.journal'
+- trial.number=14

@@ -1,0 +1,17 @@
+- search=ppo
+- sim.nthread=1
+- progress=False
+- agent.lr=0.0005438396386604117
+- agent.epochs=12
+- agent.minibatches=8
+- agent.ent_coef=0.003
+- agent.gamma=0.995
+- agent.gae_lambda=0.9
+- agent.init_std=0.40482549428829884
+- agent.min_std=0.0
+- agent.squash=clip
+- agent.clip_value=false
+- agent.bootstrap_truncated=false
+- trial.study='ppo'
+- trial.storage='/work/study2/runs/studies/search_ppo_env3/optuna.journal'
+- trial.number=18

@@ -1,0 +1,17 @@
+- search=ppo
+- sim.nthread=1
+- progress=False
+- agent.lr=0.00021860095228760866
+- agent.epochs=8
+- agent.minibatches=8
+- agent.ent_coef=0.003
+- agent.gamma=0.995
+- agent.gae_lambda=0.9
+- agent.init_std=0.42853596808701383
+- agent.min_std=0.1
+- agent.squash=clip
+- agent.clip_value=false
+- agent.bootstrap_truncated=false
+- trial.study='ppo'
+- trial.storage='/work/study2/runs/studies/search_ppo_env3/optuna.journal'
+- trial.number=26

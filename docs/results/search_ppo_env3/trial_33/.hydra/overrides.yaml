@@ -1,0 +1,17 @@
+- search=ppo
+- sim.nthread=1
+- progress=False
+- agent.lr=0.0007278006944481628
+- agent.epochs=12
+- agent.minibatches=4
+- agent.ent_coef=0.003
+- agent.gamma=0.995
+- agent.gae_lambda=0.9
+- agent.init_std=0.5518405386576869
+- agent.min_std=0.2
+- agent.squash=clip
+- agent.clip_value=false
+- agent.bootstrap_truncated=false
+- trial.study='ppo'
+- trial.storage='/work/study2/runs/studies/search_ppo_env3/optuna.journal'
+- trial.number=33
