@@ -1,0 +1,17 @@
+- search=ppo_hyperband
+- sim.nthread=1
+- progress=False
+- agent.lr=0.00019148610543649047
+- agent.epochs=8
+- agent.minibatches=8
+- agent.ent_coef=0.003
+- agent.gamma=0.995
+- agent.gae_lambda=0.98
+- agent.init_std=0.4171848575848957
+- agent.min_std=0.1
+- agent.squash=tanh
+- agent.clip_value=false
+- agent.bootstrap_truncated=true
+- trial.study='ppo_hyperband'
+- trial.storage='/work/study2/runs/studies/search_ppo_hyperband_env3/optuna.journal'
+- trial.number=10

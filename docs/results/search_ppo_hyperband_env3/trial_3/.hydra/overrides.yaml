@@ -1,0 +1,17 @@
+- search=ppo_hyperband
+- sim.nthread=1
+- progress=False
+- agent.lr=0.0003542080039351069
+- agent.epochs=4
+- agent.minibatches=8
+- agent.ent_coef=0.003
+- agent.gamma=0.99
+- agent.gae_lambda=0.9
+- agent.init_std=0.47013390687533424
+- agent.min_std=0.1
+- agent.squash=clip
+- agent.clip_value=true
+- agent.bootstrap_truncated=true
+- trial.study='ppo_hyperband'
+- trial.storage='/work/study2/runs/studies/search_ppo_hyperband_env3/optuna.journal'
+- trial.number=3

@@ -1,0 +1,17 @@
+- search=ppo_hyperband
+- sim.nthread=1
+- progress=False
+- agent.lr=0.00011995201516406933
+- agent.epochs=4
+- agent.minibatches=4
+- agent.ent_coef=0.01
+- agent.gamma=0.995
+- agent.gae_lambda=0.95
+- agent.init_std=0.8777510566942075
+- agent.min_std=0.2
+- agent.squash=tanh
+- agent.clip_value=false
+- agent.bootstrap_truncated=true
+- trial.study='ppo_hyperband'
+- trial.storage='/work/study2/runs/studies/search_ppo_hyperband_env3/optuna.journal'
+- trial.number=5
