@@ -91,6 +91,23 @@ def test_staggered_starts_end_first_episodes_at_their_offsets_on_both_backends()
     np.testing.assert_array_equal(ends[1], ends[0])
 
 
+def play_alike(one, other, actions, between=None) -> int:
+    """Reset two batch environments and step both with the same actions: equal observations,
+    final observations and events throughout (`between(a)` runs before each step). Returns how
+    many episodes ended, so a caller can ask that resets happened along the way."""
+    np.testing.assert_array_equal(one.reset(), other.reset())
+    done = 0
+    for t, a in enumerate(actions):
+        if between is not None:
+            between(a)
+        (o1, e1, f1), (o2, e2, f2) = one.step(a), other.step(a)
+        np.testing.assert_array_equal(o1, o2, err_msg=f"step {t}")
+        np.testing.assert_array_equal(f1, f2, err_msg=f"final obs at step {t}")
+        for k in EVENT_KEYS:
+            np.testing.assert_array_equal(getattr(e1, k), getattr(e2, k), err_msg=f"{k} at step {t}")
+        done += int(e1.done.sum())
+    return done
+
 @pytest.mark.parametrize("pinned", [False, True])
 def test_environments_of_one_scenario_share_its_compiled_model_and_nothing_else(pinned):
     """A process builds a scenario's model once (a run's training and evaluation environments):
@@ -107,17 +124,8 @@ def test_environments_of_one_scenario_share_its_compiled_model_and_nothing_else(
     batch_backend._TEMPLATES.clear()
     fresh = BatchVecEnv(cfg, 2, seed=3, nthread=1)
     assert second.model is busy.model and fresh.model is not busy.model  # shared, and not shared
-    np.testing.assert_array_equal(second.reset(), fresh.reset())
-    done = 0
-    for t, a in enumerate(actions):
-        busy.step(-a)  # the other environment goes on moving between their steps
-        (o2, e2, f2), (o3, e3, f3) = second.step(a), fresh.step(a)
-        np.testing.assert_array_equal(o2, o3, err_msg=f"step {t}")
-        np.testing.assert_array_equal(f2, f3, err_msg=f"final obs at step {t}")
-        for k in EVENT_KEYS:
-            np.testing.assert_array_equal(getattr(e2, k), getattr(e3, k), err_msg=f"{k} at step {t}")
-        done += int(e2.done.sum())
-    assert done >= 4  # episodes ended and reset along the way
+    # the other environment goes on moving between their steps
+    assert play_alike(second, fresh, actions, between=lambda a: busy.step(-a)) >= 4
 
 
 def test_configs_equal_in_the_model_key_share_one_model_and_play_as_on_their_own_compile():
@@ -153,13 +161,4 @@ def test_configs_equal_in_the_model_key_share_one_model_and_play_as_on_their_own
     batch_backend._TEMPLATES.clear()
     own = BatchVecEnv(other, 2, seed=3, nthread=1)
     assert own.model is not shared.model
-    np.testing.assert_array_equal(shared.reset(), own.reset())
-    done = 0
-    for t, a in enumerate(np.random.default_rng(2).uniform(-1, 1, (60, 2, 2, 3))):
-        (o1, e1, f1), (o2, e2, f2) = shared.step(a), own.step(a)
-        np.testing.assert_array_equal(o1, o2, err_msg=f"step {t}")
-        np.testing.assert_array_equal(f1, f2, err_msg=f"final obs at step {t}")
-        for k in EVENT_KEYS:
-            np.testing.assert_array_equal(getattr(e1, k), getattr(e2, k), err_msg=f"{k} at step {t}")
-        done += int(e1.done.sum())
-    assert done >= 4  # episodes ended and reset along the way
+    assert play_alike(shared, own, np.random.default_rng(2).uniform(-1, 1, (60, 2, 2, 3))) >= 4

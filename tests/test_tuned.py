@@ -78,9 +78,13 @@ def test_each_validation_study_plays_its_searchs_task_on_seeds_the_search_never_
     from omegaconf import OmegaConf
 
     importlib.import_module("run")  # registers the config schema (stepwise_schema)
-    for name, base in presets.items():  # stand-ins for what results.tuned writes once the search has run
-        (tmp_path / group).mkdir(exist_ok=True)
-        (tmp_path / group / f"{name}.yaml").write_text(f"defaults: [{base}, _self_]\n")
+    files = {}
+    for name, base in presets.items():  # the committed preset, else a stand-in for what results.tuned will write
+        files[name] = ROOT / "conf" / group / f"{name}.yaml"
+        if not files[name].exists():
+            files[name] = tmp_path / group / f"{name}.yaml"
+            files[name].parent.mkdir(exist_ok=True)
+            files[name].write_text(f"defaults: [{base}, _self_]\n")
     plain = lambda node: OmegaConf.to_container(node, resolve=True)  # noqa: E731
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         trial = compose(config_name="config", overrides=[f"search={search}"])
@@ -100,7 +104,6 @@ def test_each_validation_study_plays_its_searchs_task_on_seeds_the_search_never_
                     assert mine == theirs, (cond, key)
             if cond in presets:  # the preset lies on its base: the base's values but those it sets
                 base = compose(config_name="config", overrides=[*head, f"{group}={presets[cond]}"])
-                path = ROOT / "conf" / group / f"{cond}.yaml"  # a committed preset shadows the stand-in
-                own = yaml.safe_load((path if path.exists() else tmp_path / group / f"{cond}.yaml").read_text())
+                own = yaml.safe_load(files[cond].read_text())
                 assert own.pop("defaults") == [presets[cond], "_self_"]
                 assert plain(cfg[group]) == {**plain(base[group]), **own}
