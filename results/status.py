@@ -19,7 +19,8 @@ in the sweep directory, or the storage URL given): each trial's state, value and
 (its episodes, last evaluation and pace; a trial Optuna holds as running whose directory no live
 process holds is an orphan the next sweeper adopts and resumes), the best trial, and the hours
 left: running trials to their planned end (pruning may end them sooner) and each trial not yet
-asked (up to `n_trials`) at the median wall time of the finished ones.
+asked (up to `n_trials`) at the mean wall time of the finished ones (the mean, since the sum is
+what is estimated: a pruner stops most trials early, and their median would undercount the rest).
 """
 from __future__ import annotations
 
@@ -290,11 +291,17 @@ def search_table(cfg, lanes: int) -> str:
         best = study.best_trial
         text += f"; best value {best.value:.4g} (trial {best.number})"
     if walls:
-        hours += unasked * statistics.median(walls)
+        hours += unasked_hours(walls, unasked)
         text += f"; about {hours:.1f} h of one core left ({hours / lanes:.1f} h on {lanes} lanes)"
     elif unasked or any(not t.state.is_finished() for t in trials):
         text += "; no trial has finished yet, so no estimate of the hours left"
     return "\n".join(lines + ["", text])
+
+
+def unasked_hours(walls: List[float], unasked: int) -> float:
+    """Hours of one core the trials not yet asked take, each at the finished ones' mean wall hours:
+    a sum's estimate is the mean (the median of mostly pruned trials would count the rest as pruned)."""
+    return unasked * statistics.mean(walls)
 
 
 def main(argv=None) -> int:

@@ -119,6 +119,14 @@ def test_a_pause_does_not_read_as_a_slow_job():
     assert pace(rows[:1]) is None and pace([]) is None
 
 
+def test_a_searchs_unasked_trials_count_at_the_finished_ones_mean_wall_time():
+    """One trial of four ran to its end (0.2 h), three were pruned early (0.02 h): 10 trials not yet
+    asked are 10 x 0.065 h, not the 10 x 0.02 h the median would count, as if all were pruned."""
+    from results.status import unasked_hours
+    assert unasked_hours([0.2, 0.02, 0.02, 0.02], 10) == pytest.approx(0.65)
+    assert unasked_hours([0.2, 0.02], 0) == 0.0
+
+
 def check_status(sweep: Path, killed: Path) -> None:
     """A finished, a killed (its checkpoint mid-job) and a not yet started job, as status sees them."""
     from curriculum.run_dir import claimed
