@@ -1,0 +1,17 @@
+- search=ppo_hyperband
+- sim.nthread=1
+- progress=False
+- agent.lr=0.00039328362249389364
+- agent.epochs=4
+- agent.minibatches=8
+- agent.ent_coef=0.01
+- agent.gamma=0.99
+- agent.gae_lambda=0.98
+- agent.init_std=0.8909648275836841
+- agent.min_std=0.2
+- agent.squash=tanh
+- agent.clip_value=true
+- agent.bootstrap_truncated=false
+- trial.study='ppo_hyperband'
+- trial.storage='/work/study2/runs/studies/search_ppo_hyperband_env3/optuna.journal'
+- trial.number=26

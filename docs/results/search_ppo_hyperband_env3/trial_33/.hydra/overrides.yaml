@@ -1,0 +1,17 @@
+- search=ppo_hyperband
+- sim.nthread=1
+- progress=False
+- agent.lr=0.000937283743985687
+- agent.epochs=8
+- agent.minibatches=16
+- agent.ent_coef=0.01
+- agent.gamma=0.98
+- agent.gae_lambda=0.95
+- agent.init_std=0.40295253693164595
+- agent.min_std=0.1
+- agent.squash=tanh
+- agent.clip_value=true
+- agent.bootstrap_truncated=false
+- trial.study='ppo_hyperband'
+- trial.storage='/work/study2/runs/studies/search_ppo_hyperband_env3/optuna.journal'
+- trial.number=33

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=0.7374715256521222
+- reward.terms.second_touch.weight=2.409046907465996
+- reward.terms.goal_after_all_touched.weight=74.15329235113326
+- reward.terms.ball_approach.weight=1.618737085323545
+- reward.terms.ball_progress.weight=2.6627307701888485
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=0

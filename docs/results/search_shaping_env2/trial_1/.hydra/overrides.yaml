@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.3395046605979424
+- reward.terms.second_touch.weight=0.04899840892443463
+- reward.terms.goal_after_all_touched.weight=97.49013199107607
+- reward.terms.ball_approach.weight=1.244383785735446
+- reward.terms.ball_progress.weight=1.4078437381872915
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=1
