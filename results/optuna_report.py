@@ -11,7 +11,8 @@ Writes to --out: history.png (optimization history), importances.png (parameter 
 fANOVA), parallel.png (parallel coordinates), slices.png (one slice per parameter; the four with
 `optuna.visualization.matplotlib`), trials.csv (every trial's number, state, value, times, params_<key>
 and run directory), and best.md (the trials' counts by state, the episodes they trained against all at full
-length: what pruning saved, the --top completed trials by value with their parameters, and, when
+length: what pruning saved, the --top completed trials by value with their parameters, the best
+value by the episodes trained (compute_curve: two pruners at equal compute), and, when
 trials were pruned, a check of the pruning (pruning_check); with --validation, the validation
 study's conditions by the same objective against the best trial's value: how far it fell on fresh
 seeds; also printed). The trials.csv is the study's export: `optuna-dashboard` or Optuna's
@@ -158,6 +159,34 @@ def compute_line(study) -> str:
             f"at the longest's {max(last)}: pruning saved {1 - spent / full:.0%}.\n")
 
 
+def compute_curve(study, every: int = 5) -> str:
+    """The best completed value by the episodes the study had trained, its trials in the order
+    they ended (each counted at its last evaluation's episode): a row each time the sum passes
+    another `every` trials at the longest's length, and one at the end. Two pruners compare at
+    equal compute from their two tables (a trial still running when another ended is not counted yet)."""
+    from optuna.trial import TrialState
+    ended = sorted((t for t in study.get_trials(deepcopy=False)
+                    if t.state in (TrialState.COMPLETE, TrialState.PRUNED) and t.intermediate_values),
+                   key=lambda t: (t.datetime_complete, t.number))
+    if not ended:
+        return ""
+    step = every * max(max(t.intermediate_values) for t in ended)
+    better = max if study.direction.name == "MAXIMIZE" else min
+    text = (f"\nThe best completed value by the episodes trained (trials in the order they ended; a row every "
+            f"{step} episodes, {every} trials at the longest's length):\n\n"
+            "| episodes trained | trials ended | best value by then |\n|---|---|---|\n")
+    spent, best, mark = 0, None, step
+    for n, t in enumerate(ended, 1):
+        spent += max(t.intermediate_values)
+        if t.state == TrialState.COMPLETE and t.value is not None:
+            best = t.value if best is None else better(best, t.value)
+        if spent >= mark or n == len(ended):
+            text += f"| {spent} | {n} | {'-' if best is None else f'{best:.4f}'} |\n"
+            while mark <= spent:
+                mark += step
+    return text
+
+
 def pruning_check(study) -> str:
     """Whether the pruner could be trusted, from the completed trials: at each episode where trials
     were pruned, Spearman's rho between the completed trials' evaluation there and their final
@@ -276,7 +305,7 @@ def main(argv=None) -> int:
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
     write_trials(study, args.out / "trials.csv")
-    text = best_table(study, args.top) + pruning_check(study) + fresh
+    text = best_table(study, args.top) + compute_curve(study) + pruning_check(study) + fresh
     (args.out / "best.md").write_text(text)
     print(text, end="")
     for line in figures(study, args.out):

@@ -563,7 +563,8 @@ def test_the_optuna_report_draws_optunas_figures_and_lists_the_best_trials_from_
 def test_the_optuna_report_checks_pruning_on_the_completed_trials(tmp_path, capsys):
     """Trials made by hand: the completed trials' evaluations at 200 episodes rank their final values
     exactly (rho 1), at 100 in reverse (rho -1); every pruned trial has a larger x than every
-    completed one (rank-sum p 2/56, exact), and the choice c is counted per group."""
+    completed one (rank-sum p 2/56, exact), and the choice c is counted per group; the best value
+    rises with the episodes trained as the trials ended."""
     from results import optuna_report
     journal = tmp_path / "hand.journal"
     study = optuna.create_study(study_name="hand", direction="maximize", storage=open_storage(str(journal)))
@@ -583,9 +584,17 @@ def test_the_optuna_report_checks_pruning_on_the_completed_trials(tmp_path, caps
     assert rows == [["100", "2", "5", "-1.00"], ["200", "1", "5", "1.00"],
                     ["c", "a: 1, b: 2", "a: 2, b: 3", ""],
                     ["x", "median 20 (n=3)", "median 3 (n=5)", f"{2 / 56:.3f}"]]
+    # the best value by the episodes trained, in the order the trials ended: 200 each for the
+    # completed ones, then 100, 100 and 200 for the pruned; a row each 400 (2 trials of 200)
+    curve = optuna_report.compute_curve(study, every=2)
+    assert [[c.strip() for c in line.split("|")[1:-1]] for line in curve.splitlines()
+            if line.startswith("| ") and line[2].isdigit()] == [["400", "2", "0.2000"], ["800", "4", "0.4000"], ["1200", "7", "0.5000"],
+                                        ["1400", "8", "0.5000"]]
+    assert "| episodes trained |" in text  # best.md has it, every 5 trials
     plain = optuna.create_study(study_name="plain", storage=open_storage(str(tmp_path / "plain.journal")))
     plain.optimize(lambda t: t.suggest_float("x", 0, 1), n_trials=2)
     assert optuna_report.pruning_check(plain) == ""  # nothing pruned: nothing to check
+    assert optuna_report.compute_curve(plain) == ""  # and no evaluations: no compute to count
 
 
 def test_the_optuna_report_measures_how_far_the_best_trial_fell_on_a_validation_studys_fresh_seeds(tmp_path, capsys):
