@@ -4,7 +4,10 @@ The sweeper hands each job `trial.study`, `trial.storage` and `trial.number`; th
 reports every evaluation's success rate at step = total training episodes (so trials
 with different stage lengths are compared at equal training cost; the evaluation's
 scheduled point k * eval.every, so that every trial reports at the same steps) and stops when the
-study's pruner says so. The sweeper, not the job, tells the trial's final state.
+study's pruner says so, which it asks only in the curriculum's final stage: before it a trial's
+evaluations on the final task measure the detour its earlier stages take, which pays (or not)
+only once it plays the final task, so a pruner there would answer the stage-length question by
+cutting long early stages. The sweeper, not the job, tells the trial's final state.
 """
 from __future__ import annotations
 
@@ -39,9 +42,9 @@ class TrialLink:
         write_json(Path(run_dir) / "trial.json", {"study": cfg.study, "storage": cfg.storage,
                                                    "number": cfg.number})
 
-    def report(self, episodes: int, success_rate: float) -> None:
+    def report(self, episodes: int, success_rate: float, final_stage: bool = True) -> None:
         if self.multi_objective:
             return
         self.trial.report(success_rate, step=episodes)
-        if self.trial.should_prune():
+        if final_stage and self.trial.should_prune():
             raise Pruned(f"pruned by the study's pruner at episode {episodes} (success {success_rate:.3f})")

@@ -113,6 +113,24 @@ def test_a_pruner_that_always_prunes_stops_every_trial_at_its_first_evaluation(t
         assert summary["status"] == "pruned" and summary["episodes"] < 8 and "pruned" in summary["reason"]
 
 
+def test_a_curriculum_trial_is_pruned_only_once_it_plays_its_final_stage(tmp_path):
+    """The always-pruning pruner on the paper's three stages at 10 episodes each, evaluated every
+    5: the evaluations in the first two stages are reported and never pruned; the first in the
+    final stage prunes."""
+    res = run(SWEEP[:5] + ["hydra.sweeper.n_trials=1", "hydra.sweeper.pruner.name=threshold",
+                           "+hydra.sweeper.pruner.options.lower=1.1", "curriculum=three_stage_budget",
+                           "curriculum.episodes_scale=0.002", "env.time_limit=0.5", "sim.num_envs=4", "eval.every=5",
+                           "eval.episodes=2", "progress=false", f"hydra.sweep.dir={tmp_path}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    (t,) = trials(tmp_path / "optuna.journal")
+    with open(tmp_path / "trial_0" / "eval.csv") as f:
+        stages = [(int(r["episode"]), int(r["stage"])) for r in csv.DictReader(f)]
+    first_final = next(episode for episode, stage in stages if stage == 2)
+    assert t.state == TrialState.PRUNED and max(t.intermediate_values) == first_final
+    assert sorted(t.intermediate_values) == [episode for episode, _ in stages]  # every evaluation reported
+    assert {stage for _, stage in stages[:-1]} == {0, 1}  # and the earlier stages' evaluations did not prune
+
+
 def test_a_diverging_trial_is_failed_with_its_reason_and_the_sweep_goes_on(tmp_path):
     res = run(SWEEP + ["hydra.sweeper.n_trials=2", "agent.policy_lr=1e12", "agent.value_lr=1e12",
                        "agent.max_grad_norm=1e30", "curriculum.stages.train.episodes=200", "eval.every=0",
