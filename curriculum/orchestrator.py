@@ -88,9 +88,9 @@ class Progress:
 
 class Orchestrator:
     def __init__(self, cfg: ExperimentConfig, run_dir: Path, checkpoint: Optional[dict] = None,
-                 report: Optional[Callable[[int, float], None]] = None):
+                 report: Optional[Callable[[int, float, bool], None]] = None):
         self.cfg, self.run_dir = cfg, Path(run_dir)
-        self.report = report  # called as report(scheduled_episode, eval_success_rate, in_final_stage) after each eval
+        self.report = report  # report(scheduled_episode, eval_success_rate, in_final_stage) after each eval
         # as plain data once: every checkpoint records it, and converting costs 0.1 s a time
         self.config = full_config(cfg)
         self.digest = digest(self.config)  # a study run again recognises this run by it (curriculum/restart.py)
