@@ -8,7 +8,7 @@ study's storage (a sweep's optuna.journal, a published optuna.journal.gz, or an 
         --validation docs/results/validate_ppo_env3
 
 Writes to --out: history.png (optimization history), importances.png (parameter importances,
-fANOVA), parallel.png (parallel coordinates), slices.png (one slice per parameter; the four with
+PED-ANOVA, Optuna 5's default evaluator), parallel.png (parallel coordinates), slices.png (one slice per parameter; the four with
 `optuna.visualization.matplotlib`), trials.csv (every trial's number, state, value, times, params_<key>
 and run directory), and best.md (the trials' counts by state, the episodes they trained against all at full
 length: what pruning saved, the --top completed trials by value with their parameters, the best

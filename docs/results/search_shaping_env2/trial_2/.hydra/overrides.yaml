@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.629994562481524
+- reward.terms.second_touch.weight=0.9904466179575324
+- reward.terms.goal_after_all_touched.weight=5.377951259293925
+- reward.terms.ball_approach.weight=1.3871321408002975
+- reward.terms.ball_progress.weight=2.5876033655403314
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=2

@@ -1,0 +1,5 @@
+- seed=104
+- agent=ppo_tuned_hyperband
+- +experiment=validate_ppo_env3
+- sim.nthread=1
+- progress=False
