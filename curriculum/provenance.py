@@ -40,12 +40,17 @@ def _git(root: Path, *args) -> Optional[str]:
     return res.stdout if res.returncode == 0 else None
 
 
+RESULTS = ":(top,exclude)docs/results"  # published runs are what runs make, not what makes them
+
+
 def code(root: Path = ROOT) -> dict:
-    """The commit checked out at root, whether tracked files differ from it, and how."""
+    """The commit checked out at root, whether tracked files differ from it, and how. Files under
+    docs/results are left out: a study publishing into its own checkout (continue_studies.sh
+    does, every 15 minutes) would otherwise mark every later run dirty with its own results."""
     commit = _git(root, "rev-parse", "HEAD")
     if commit is None:
         return {"commit": None, "dirty": None, "diff": None, "note": f"{root} is not a git checkout"}
-    diff = _git(root, "diff", "HEAD", "--no-color") or ""
+    diff = _git(root, "diff", "HEAD", "--no-color", "--", RESULTS) or ""
     return {"commit": commit.strip(), "dirty": bool(diff), "diff": diff or None}
 
 

@@ -25,7 +25,7 @@ def git(root, *args):
 def test_a_run_records_its_commit_libraries_machine_and_fingerprint(tiny):
     (entry,) = json.loads((tiny / "provenance.json").read_text())["sittings"]
     assert entry["code"]["commit"] == git(ROOT, "rev-parse", "HEAD").strip()
-    dirty = bool(git(ROOT, "diff", "HEAD"))
+    dirty = bool(git(ROOT, "diff", "HEAD", "--", provenance.RESULTS))
     assert entry["code"]["dirty"] is dirty and (entry["code"]["diff"] is not None) is dirty
     import mujoco
     import torch
@@ -50,9 +50,15 @@ def test_the_dirty_flag_and_diff_follow_a_change_to_a_tracked_file(tmp_path):
     assert clean["commit"] == git(tmp_path, "rev-parse", "HEAD").strip() and clean["dirty"] is False
     (tmp_path / "untracked.py").write_text("y = 2\n")  # not part of the code a run is made by
     assert provenance.code(tmp_path)["dirty"] is False
+    (tmp_path / "docs" / "results").mkdir(parents=True)  # a published result, tracked, then published again
+    (tmp_path / "docs" / "results" / "eval.csv").write_text("1\n")
+    git(tmp_path, "add", "docs")
+    git(tmp_path, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "published")
+    (tmp_path / "docs" / "results" / "eval.csv").write_text("2\n")
+    assert provenance.code(tmp_path)["dirty"] is False  # results are not the code that made them
     (tmp_path / "a.py").write_text("x = 2\n")
     changed = provenance.code(tmp_path)
-    assert changed["dirty"] is True and "-x = 1\n+x = 2" in changed["diff"]
+    assert changed["dirty"] is True and "-x = 1\n+x = 2" in changed["diff"] and "eval.csv" not in changed["diff"]
     assert provenance.code(tmp_path / "untracked.py")["commit"] is None  # not a checkout: said so
 
 
