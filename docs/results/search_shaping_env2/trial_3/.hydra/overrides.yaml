@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.756859211388238
+- reward.terms.second_touch.weight=0.2275192766172197
+- reward.terms.goal_after_all_touched.weight=76.05787026156926
+- reward.terms.ball_approach.weight=2.6494829449684105
+- reward.terms.ball_progress.weight=1.6448407911946723
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=3
