@@ -8,8 +8,8 @@ study's storage (a sweep's optuna.journal, a published optuna.journal.gz, or an 
         --validation docs/results/validate_ppo_env3
 
 Writes to --out: history.png (optimization history), importances.png (parameter importances,
-PED-ANOVA, Optuna 5's default evaluator), parallel.png (parallel coordinates), slices.png (one slice per parameter; the four with
-`optuna.visualization.matplotlib`), trials.csv (every trial's number, state, value, times, params_<key>
+PED-ANOVA, Optuna 5's default evaluator), parallel.png (parallel coordinates), slices.png (one
+slice per parameter; the four with `optuna.visualization.matplotlib`), trials.csv (every trial's number, state, value, times, params_<key>
 and run directory), and best.md (the trials' counts by state, the episodes they trained against all at full
 length: what pruning saved, the --top completed trials by value with their parameters, the best
 value by the episodes trained (compute_curve: two pruners at equal compute), and, when
@@ -170,20 +170,20 @@ def compute_curve(study, every: int = 5) -> str:
                    key=lambda t: (t.datetime_complete, t.number))
     if not ended:
         return ""
-    step = every * max(max(t.intermediate_values) for t in ended)
+    lasts = [max(t.intermediate_values) for t in ended]  # each trial's episodes at its last evaluation
+    step = every * max(lasts)
     better = max if study.direction.name == "MAXIMIZE" else min
     text = (f"\nThe best completed value by the episodes trained (trials in the order they ended; a row every "
             f"{step} episodes, {every} trials at the longest's length):\n\n"
             "| episodes trained | trials ended | best value by then |\n|---|---|---|\n")
     spent, best, mark = 0, None, step
-    for n, t in enumerate(ended, 1):
-        spent += max(t.intermediate_values)
+    for n, (t, last) in enumerate(zip(ended, lasts), 1):
+        spent += last
         if t.state == TrialState.COMPLETE and t.value is not None:
             best = t.value if best is None else better(best, t.value)
         if spent >= mark or n == len(ended):
             text += f"| {spent} | {n} | {'-' if best is None else f'{best:.4f}'} |\n"
-            while mark <= spent:
-                mark += step
+            mark = (spent // step + 1) * step  # the next multiple of step past what was spent
     return text
 
 

@@ -42,7 +42,7 @@ class TrialLink:
         write_json(Path(run_dir) / "trial.json", {"study": cfg.study, "storage": cfg.storage,
                                                    "number": cfg.number})
 
-    def report(self, episodes: int, success_rate: float, final_stage: bool = True) -> None:
+    def report(self, episodes: int, success_rate: float, final_stage: bool) -> None:
         if self.multi_objective:
             return
         self.trial.report(success_rate, step=episodes)

@@ -605,9 +605,9 @@ def test_the_optuna_report_checks_pruning_on_the_completed_trials(tmp_path, caps
     # the best value by the episodes trained, in the order the trials ended: 200 each for the
     # completed ones, then 100, 100 and 200 for the pruned; a row each 400 (2 trials of 200)
     curve = optuna_report.compute_curve(study, every=2)
-    assert [[c.strip() for c in line.split("|")[1:-1]] for line in curve.splitlines()
-            if line.startswith("| ") and line[2].isdigit()] == [["400", "2", "0.2000"], ["800", "4", "0.4000"], ["1200", "7", "0.5000"],
-                                        ["1400", "8", "0.5000"]]
+    rows = [[c.strip() for c in line.split("|")[1:-1]] for line in curve.splitlines()
+            if line.startswith("| ") and line[2].isdigit()]
+    assert rows == [["400", "2", "0.2000"], ["800", "4", "0.4000"], ["1200", "7", "0.5000"], ["1400", "8", "0.5000"]]
     assert "| episodes trained |" in text  # best.md has it, every 5 trials
     plain = optuna.create_study(study_name="plain", storage=open_storage(str(tmp_path / "plain.journal")))
     plain.optimize(lambda t: t.suggest_float("x", 0, 1), n_trials=2)
