@@ -95,9 +95,15 @@ def figures(study, out: Path) -> list:
     import matplotlib.pyplot as plt
     import optuna.visualization.matplotlib as vis
     import warnings
+    from functools import partial
+    from optuna.trial import TrialState
 
+    # Optuna gathers the parameters in a set, so without a list ties in importance swap bars
+    # between processes (the hash seed) and a redrawn figure changes bytes for nothing
+    names = sorted({k for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)) for k in t.params})
     skipped = []
-    for name, draw in (("history", vis.plot_optimization_history), ("importances", vis.plot_param_importances),
+    for name, draw in (("history", vis.plot_optimization_history),
+                       ("importances", partial(vis.plot_param_importances, params=names)),
                        ("parallel", vis.plot_parallel_coordinate), ("slices", vis.plot_slice)):
         try:
             with warnings.catch_warnings():  # optuna.visualization.matplotlib is "experimental"

@@ -517,6 +517,31 @@ def test_the_hyperband_preset_prunes_trials_whose_evaluations_trail_at_its_rungs
     assert len(trials(tmp_path / "sweep" / "optuna.journal", "stage_lengths_hyperband")) == 2
 
 
+def test_the_importance_figure_draws_the_same_bytes_whatever_the_hash_seed(tmp_path):
+    """Parameters whose importances tie (pairs of columns that hold the same values) keep one order:
+    Optuna gathers the names in a set, whose order follows PYTHONHASHSEED, a process's own."""
+    import random
+    rng = random.Random(0)
+    names = [f"p{i}" for i in range(8)]
+    study = optuna.create_study(study_name="ties", direction="maximize",
+                                storage=open_storage(str(tmp_path / "optuna.journal")))
+    for _ in range(20):
+        draws = [rng.random() for _ in range(4)]
+        params = {name: draws[i // 2] for i, name in enumerate(names)}  # p0 = p1, p2 = p3, ...
+        study.add_trial(optuna.trial.create_trial(
+            params=params, distributions={n: FloatDistribution(0, 1) for n in names},
+            value=draws[0] + 0.5 * draws[1] + 0.1 * rng.random()))
+    drawn = []
+    for seed in ("1", "2"):  # a fresh interpreter each: the fork server's children share its seed
+        out = tmp_path / f"report{seed}"
+        res = subprocess.run([sys.executable, "-m", "results.optuna_report", str(tmp_path / "optuna.journal"),
+                              "--out", str(out)], cwd=ROOT, capture_output=True, text=True, timeout=300,
+                             env={**os.environ, "MUJOCO_GL": "disable", "PYTHONHASHSEED": seed})
+        assert res.returncode == 0, res.stderr[-2000:]
+        drawn.append(hashlib.sha256((out / "importances.png").read_bytes()).hexdigest())
+    assert len(set(drawn)) == 1, drawn
+
+
 def test_the_optuna_report_draws_optunas_figures_and_lists_the_best_trials_from_a_published_journal(tmp_path,
                                                                                                      monkeypatch):
     """A sweep's study (a real journal storage), published with results.publish, read back."""
