@@ -1,8 +1,8 @@
 """provenance.json: what made a run. One entry per sitting (a resumed run appends one), each with
-the code (commit, dirty flag, the diff of tracked files when dirty), the libraries that change
-results, the CPU and the instruction sets its kernels are chosen by, thread counts, the host,
-environment variables that steer numerical kernels, and this machine's fingerprint
-(curriculum/fingerprint.py). summary.json repeats the last sitting without its diff.
+the code (commit, dirty flag, the diff of tracked files and of untracked configs and modules
+when dirty), the libraries that change results, the CPU and the instruction sets its kernels
+are chosen by, thread counts, the host, environment variables that steer numerical kernels, and
+this machine's fingerprint (curriculum/fingerprint.py). summary.json repeats the last sitting without its diff.
 
 The fingerprint takes a few seconds; it is a function of everything else recorded here, so it
 is kept in $XDG_CACHE_HOME/stepwise (default ~/.cache/stepwise) under a digest of those fields
@@ -41,17 +41,34 @@ def _git(root: Path, *args) -> Optional[str]:
 
 
 RESULTS = ":(top,exclude)docs/results"  # published runs are what runs make, not what makes them
+# Untracked files a run can be made of though no commit holds them: a config Hydra composes (a
+# preset results.tuned wrote, not yet committed) and a module the code imports
+MADE_OF = (":(top)conf", ":(top,glob)**/*.py")
 
 
 def code(root: Path = ROOT) -> dict:
-    """The commit checked out at root, whether tracked files differ from it, and how. Files under
-    docs/results are left out: a study publishing into its own checkout (continue_studies.sh
-    does, every 15 minutes) would otherwise mark every later run dirty with its own results."""
+    """The commit checked out at root, whether the code differs from it, and how: the diff of
+    tracked files, then each untracked config or module (MADE_OF) as a new file, whose names
+    `untracked` lists. Files under docs/results are left out: a study publishing into its own
+    checkout (continue_studies.sh does, every 15 minutes) would otherwise mark every later run
+    dirty with its own results."""
     commit = _git(root, "rev-parse", "HEAD")
     if commit is None:
         return {"commit": None, "dirty": None, "diff": None, "note": f"{root} is not a git checkout"}
     diff = _git(root, "diff", "HEAD", "--no-color", "--", RESULTS) or ""
-    return {"commit": commit.strip(), "dirty": bool(diff), "diff": diff or None}
+    listed = _git(root, "ls-files", "--others", "--exclude-standard", "-z", "--", *MADE_OF, RESULTS) or ""
+    untracked = sorted(p for p in listed.split("\0") if p)
+    diff += "".join(new_file(root, p) for p in untracked)
+    return {"commit": commit.strip(), "dirty": bool(diff), "diff": diff or None} \
+        | ({"untracked": untracked} if untracked else {})
+
+
+def new_file(root: Path, path: str) -> str:
+    """An untracked file as git would show it added."""
+    text = (Path(root) / path).read_text(errors="replace")
+    body = "".join("+" + line for line in text.splitlines(keepends=True))
+    return (f"diff --git a/{path} b/{path}\nnew file (untracked)\n--- /dev/null\n+++ b/{path}\n"
+            f"@@ -0,0 +1,{len(text.splitlines())} @@\n{body}" + ("" if not text or text.endswith("\n") else "\n"))
 
 
 def cpu() -> dict:

@@ -25,7 +25,8 @@ def git(root, *args):
 def test_a_run_records_its_commit_libraries_machine_and_fingerprint(tiny):
     (entry,) = json.loads((tiny / "provenance.json").read_text())["sittings"]
     assert entry["code"]["commit"] == git(ROOT, "rev-parse", "HEAD").strip()
-    dirty = bool(git(ROOT, "diff", "HEAD", "--", provenance.RESULTS))
+    dirty = bool(git(ROOT, "diff", "HEAD", "--", provenance.RESULTS)
+                 or git(ROOT, "ls-files", "--others", "--exclude-standard", "--", *provenance.MADE_OF, provenance.RESULTS))
     assert entry["code"]["dirty"] is dirty and (entry["code"]["diff"] is not None) is dirty
     import mujoco
     import torch
@@ -41,14 +42,14 @@ def test_a_run_records_its_commit_libraries_machine_and_fingerprint(tiny):
     assert summary["fingerprint"] == entry["fingerprint"]
 
 
-def test_the_dirty_flag_and_diff_follow_a_change_to_a_tracked_file(tmp_path):
+def test_the_dirty_flag_and_diff_follow_a_tracked_file_and_an_untracked_config_or_module(tmp_path):
     git(tmp_path, "init", "-q")
     (tmp_path / "a.py").write_text("x = 1\n")
     git(tmp_path, "add", "a.py")
     git(tmp_path, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "a")
     clean = provenance.code(tmp_path)
     assert clean["commit"] == git(tmp_path, "rev-parse", "HEAD").strip() and clean["dirty"] is False
-    (tmp_path / "untracked.py").write_text("y = 2\n")  # not part of the code a run is made by
+    (tmp_path / "notes.txt").write_text("y = 2\n")  # untracked, and neither a config nor a module
     assert provenance.code(tmp_path)["dirty"] is False
     (tmp_path / "docs" / "results").mkdir(parents=True)  # a published result, tracked, then published again
     (tmp_path / "docs" / "results" / "eval.csv").write_text("1\n")
@@ -56,10 +57,23 @@ def test_the_dirty_flag_and_diff_follow_a_change_to_a_tracked_file(tmp_path):
     git(tmp_path, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "published")
     (tmp_path / "docs" / "results" / "eval.csv").write_text("2\n")
     assert provenance.code(tmp_path)["dirty"] is False  # results are not the code that made them
+    (tmp_path / "docs" / "results" / "made.py").write_text("z = 3\n")  # an untracked module among results
+    assert provenance.code(tmp_path)["dirty"] is False
     (tmp_path / "a.py").write_text("x = 2\n")
     changed = provenance.code(tmp_path)
     assert changed["dirty"] is True and "-x = 1\n+x = 2" in changed["diff"] and "eval.csv" not in changed["diff"]
-    assert provenance.code(tmp_path / "untracked.py")["commit"] is None  # not a checkout: said so
+    assert "untracked" not in changed
+    git(tmp_path, "checkout", "-q", "a.py")
+    (tmp_path / "conf" / "reward").mkdir(parents=True)  # a preset not yet committed, which a run can compose
+    (tmp_path / "conf" / "reward" / "tuned.yaml").write_text("terms: {first_touch: {weight: 2.5}}\n")
+    (tmp_path / "pkg").mkdir()
+    (tmp_path / "pkg" / "new.py").write_text("w = 4")  # a module the code may import; no newline at its end
+    added = provenance.code(tmp_path)
+    assert added["dirty"] is True and added["untracked"] == ["conf/reward/tuned.yaml", "pkg/new.py"]
+    assert "+++ b/conf/reward/tuned.yaml\n@@ -0,0 +1,1 @@\n+terms: {first_touch: {weight: 2.5}}\n" in added["diff"]
+    assert added["diff"].endswith("+++ b/pkg/new.py\n@@ -0,0 +1,1 @@\n+w = 4\n")
+    assert "notes.txt" not in added["diff"] and "made.py" not in added["diff"]
+    assert provenance.code(tmp_path / "notes.txt")["commit"] is None  # not a checkout: said so
 
 
 def fingerprint_cli(*args):  # a process of its own, forked from tests/forkserver.py's server
