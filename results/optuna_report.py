@@ -11,7 +11,8 @@ Writes to --out: history.png (optimization history), importances.png (parameter 
 PED-ANOVA, Optuna 5's default evaluator), parallel.png (parallel coordinates), slices.png (one
 slice per parameter; the four with `optuna.visualization.matplotlib`), trials.csv (every trial's number, state, value, times, params_<key>
 and run directory), and best.md (the trials' counts by state, the episodes they trained against all at full
-length: what pruning saved, the --top completed trials by value with their parameters, the best
+length: what pruning saved, the --top completed trials by value with their parameters, for a curriculum search the
+episodes each completed trial spent in each stage (stage_split: its stages.json), the best
 value by the episodes trained (compute_curve: two pruners at equal compute), and, when
 trials were pruned, a check of the pruning (pruning_check); with --validation, the validation
 study's conditions by the same objective against the best trial's value: how far it fell on fresh
@@ -234,6 +235,48 @@ def pruning_check(study) -> str:
     return text
 
 
+def stages_of(trial, storage: str):
+    """A trial's stages.json, from its run directory beside the storage (a sweep's or a published
+    search's trial_<n>) or where it ran (its run_dir attribute); None when neither has one."""
+    import json
+    for d in (Path(storage).parent / f"trial_{trial.number}", Path(trial.user_attrs.get("run_dir") or "/nonexistent")):
+        if (d / "stages.json").is_file():
+            return json.loads((d / "stages.json").read_text())
+    return None
+
+
+def stage_split(study, storage: str) -> str:
+    """A curriculum search's answer as the completed trials played it: the episodes each spent in
+    each stage (its stages.json; caps and thresholds only bound them, an early promotion gives
+    the rest to the next stage), by value, and Spearman's rho of the value against each stage's episodes."""
+    from optuna.trial import TrialState
+    from scipy import stats
+    done = sorted((t for t in study.get_trials(deepcopy=False) if t.state == TrialState.COMPLETE and t.value is not None),
+                  key=lambda t: t.value, reverse=study.direction.name == "MAXIMIZE")
+    played = [(t, stages) for t in done if (stages := stages_of(t, storage))]
+    names = list(dict.fromkeys(s["name"] for _, stages in played for s in stages))
+    if len(names) < 2:
+        return ""
+    text = ("\nHow the completed trials spent their episodes, stage by stage (their stages.json), by value:\n\n"
+            f"| trial | value | {' | '.join(names)} | promoted by |\n|---|---|{'---|' * len(names)}---|\n")
+    spent = {n: [] for n in names}
+    for t, stages in played:
+        by = {s["name"]: s for s in stages}
+        for n in names:
+            spent[n].append(by[n]["episodes"] if n in by else 0)
+        text += (f"| {t.number} | {t.value:.4f} | {' | '.join(str(spent[n][-1]) for n in names)} "
+                 f"| {', '.join(s['promoted_by'] for s in stages[:-1]) or '-'} |\n")
+    values = [t.value for t, _ in played]
+    rhos = []
+    for n in names:
+        ok = len(played) >= 3 and len(set(spent[n])) > 1 and len(set(values)) > 1
+        rhos.append(f"{stats.spearmanr(spent[n], values).statistic:.2f}" if ok else "n/a")
+    text += f"| Spearman rho, episodes against value | - | {' | '.join(rhos)} | - |\n"
+    if len(played) < len(done):
+        text += f"\n{len(done) - len(played)} completed trials have no stages.json beside the storage and are left out.\n"
+    return text
+
+
 def holds(run, params: dict) -> bool:
     """Whether a run's config holds every one of a trial's parameter values."""
     import math
@@ -311,7 +354,8 @@ def main(argv=None) -> int:
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
     write_trials(study, args.out / "trials.csv")
-    text = best_table(study, args.top) + compute_curve(study) + pruning_check(study) + fresh
+    text = (best_table(study, args.top) + stage_split(study, args.storage) + compute_curve(study)
+            + pruning_check(study) + fresh)
     (args.out / "best.md").write_text(text)
     print(text, end="")
     for line in figures(study, args.out):

@@ -458,6 +458,11 @@ def test_stage_lengths_trials_each_play_the_whole_budget_whatever_their_caps_and
     splits = [[s["episodes"] for s in json.loads(p.read_text())] for p in sorted(tmp_path.glob("trial_*/stages.json"))]
     assert len(splits) == 3 and all(sum(s) == 30 and len(s) == 3 for s in splits), splits
     assert len({tuple(s) for s in splits}) > 1, splits  # the caps differ between trials
+    from results.optuna_report import load_study, stage_split  # the report reads the splits the trials played
+    journal = str(tmp_path / "optuna.journal")
+    rows = [line for line in stage_split(load_study(journal), journal).splitlines() if line.startswith("| ")]
+    assert rows[0].startswith("| trial | value | no_defenders | one_defender | two_defenders |")
+    assert sorted([int(c) for c in r.split(" | ")[2:5]] for r in rows[1:4]) == sorted(splits)
 
 
 def test_a_stage_length_trial_over_the_budget_or_with_a_threshold_outside_0_1_fails_with_its_reason_unrun(tmp_path):
@@ -515,6 +520,38 @@ def test_the_hyperband_preset_prunes_trials_whose_evaluations_trail_at_its_rungs
                f"hydra.sweep.dir={tmp_path / 'sweep'}"])
     assert res.returncode == 0, res.stderr[-2000:]
     assert len(trials(tmp_path / "sweep" / "optuna.journal", "stage_lengths_hyperband")) == 2
+
+
+def test_the_optuna_report_shows_how_a_curriculum_searchs_trials_split_their_episodes(tmp_path):
+    """Each completed trial's episodes per stage from its stages.json beside the storage, by value,
+    with rho against the value; a trial without stages.json is counted out, a pruned one left out."""
+    from results.optuna_report import load_study, stage_split
+    storage = tmp_path / "optuna.journal"
+    study = optuna.create_study(study_name="split", direction="maximize", storage=open_storage(str(storage)))
+    dist = {"cap": IntDistribution(500, 7000, step=500)}
+    splits = {0: (500, 500, 14000), 1: (2000, 1000, 12000), 2: (5000, 4000, 6000), 3: (7000, 7000, 1000)}
+    for n, (a, b, c) in splits.items():  # the longer the final stage, the higher the value
+        study.add_trial(optuna.trial.create_trial(params={"cap": a}, distributions=dist, value=c / 15000))
+        (tmp_path / f"trial_{n}").mkdir()
+        promoted = ["threshold", "max_episodes", "total_episodes"]
+        (tmp_path / f"trial_{n}" / "stages.json").write_text(json.dumps(
+            [{"name": name, "episodes": e, "promoted_by": how}
+             for name, e, how in zip(("none", "one", "two"), (a, b, c), promoted)]))
+    study.add_trial(optuna.trial.create_trial(params={"cap": 1000}, distributions=dist, value=0.5))  # no run dir
+    study.add_trial(optuna.trial.create_trial(params={"cap": 1000}, distributions=dist, state=TrialState.PRUNED,
+                                              intermediate_values={500: 0.0}))
+    text = stage_split(load_study(str(storage)), str(storage))
+    rows = [line.split(" | ") for line in text.splitlines() if line.startswith("| ")]
+    assert rows[0] == ["| trial", "value", "none", "one", "two", "promoted by |"]
+    assert [r[0] for r in rows[1:5]] == ["| 0", "| 1", "| 2", "| 3"]  # by value
+    assert rows[2] == ["| 1", f"{12000 / 15000:.4f}", "2000", "1000", "12000", "threshold, max_episodes |"]
+    assert rows[5] == ["| Spearman rho, episodes against value", "-", "-1.00", "-1.00", "1.00", "- |"]
+    assert "1 completed trials have no stages.json" in text
+    single = optuna.create_study(study_name="single", storage=open_storage(str(tmp_path / "one.journal")))
+    single.add_trial(optuna.trial.create_trial(params={"cap": 500}, distributions=dist, value=1.0))
+    (tmp_path / "trial_0" / "stages.json").write_text(json.dumps([{"name": "train", "episodes": 5000,
+                                                                   "promoted_by": "episodes"}]))
+    assert stage_split(load_study(str(tmp_path / "one.journal")), str(tmp_path / "one.journal")) == ""
 
 
 def test_the_importance_figure_draws_the_same_bytes_whatever_the_hash_seed(tmp_path):
