@@ -237,11 +237,15 @@ def pruning_check(study) -> str:
 
 def stages_of(trial, storage: str):
     """A trial's stages.json, from its run directory beside the storage (a sweep's or a published
-    search's trial_<n>) or where it ran (its run_dir attribute); None when neither has one."""
+    search's trial_<n>) or where it ran (its run_dir attribute); None when neither has a readable one."""
     import json
-    for d in (Path(storage).parent / f"trial_{trial.number}", Path(trial.user_attrs.get("run_dir") or "/nonexistent")):
-        if (d / "stages.json").is_file():
+    dirs = [Path(storage).parent / f"trial_{trial.number}"] if Path(storage).is_file() else []
+    dirs += [Path(trial.user_attrs["run_dir"])] if trial.user_attrs.get("run_dir") else []
+    for d in dirs:
+        try:
             return json.loads((d / "stages.json").read_text())
+        except (OSError, ValueError):  # not there, or cut short: the next place, else left out
+            continue
     return None
 
 
@@ -265,7 +269,7 @@ def stage_split(study, storage: str) -> str:
         for n in names:
             spent[n].append(by[n]["episodes"] if n in by else 0)
         text += (f"| {t.number} | {t.value:.4f} | {' | '.join(str(spent[n][-1]) for n in names)} "
-                 f"| {', '.join(s['promoted_by'] for s in stages[:-1]) or '-'} |\n")
+                 f"| {', '.join(s.get('promoted_by', '?') for s in stages[:-1]) or '-'} |\n")
     values = [t.value for t, _ in played]
     rhos = []
     for n in names:
@@ -273,7 +277,7 @@ def stage_split(study, storage: str) -> str:
         rhos.append(f"{stats.spearmanr(spent[n], values).statistic:.2f}" if ok else "n/a")
     text += f"| Spearman rho, episodes against value | - | {' | '.join(rhos)} | - |\n"
     if len(played) < len(done):
-        text += f"\n{len(done) - len(played)} completed trials have no stages.json beside the storage and are left out.\n"
+        text += f"\n{len(done) - len(played)} completed trials have no readable stages.json and are left out.\n"
     return text
 
 

@@ -524,7 +524,7 @@ def test_the_hyperband_preset_prunes_trials_whose_evaluations_trail_at_its_rungs
 
 def test_the_optuna_report_shows_how_a_curriculum_searchs_trials_split_their_episodes(tmp_path):
     """Each completed trial's episodes per stage from its stages.json beside the storage, by value,
-    with rho against the value; a trial without stages.json is counted out, a pruned one left out."""
+    with rho against the value; a trial without a readable stages.json is counted out, a pruned one left out."""
     from results.optuna_report import load_study, stage_split
     storage = tmp_path / "optuna.journal"
     study = optuna.create_study(study_name="split", direction="maximize", storage=open_storage(str(storage)))
@@ -538,6 +538,9 @@ def test_the_optuna_report_shows_how_a_curriculum_searchs_trials_split_their_epi
             [{"name": name, "episodes": e, "promoted_by": how}
              for name, e, how in zip(("none", "one", "two"), (a, b, c), promoted)]))
     study.add_trial(optuna.trial.create_trial(params={"cap": 1000}, distributions=dist, value=0.5))  # no run dir
+    study.add_trial(optuna.trial.create_trial(params={"cap": 1000}, distributions=dist, value=0.6))
+    (tmp_path / "trial_5").mkdir()
+    (tmp_path / "trial_5" / "stages.json").write_text('[{"name": "none", "epis')  # cut short
     study.add_trial(optuna.trial.create_trial(params={"cap": 1000}, distributions=dist, state=TrialState.PRUNED,
                                               intermediate_values={500: 0.0}))
     text = stage_split(load_study(str(storage)), str(storage))
@@ -546,7 +549,7 @@ def test_the_optuna_report_shows_how_a_curriculum_searchs_trials_split_their_epi
     assert [r[0] for r in rows[1:5]] == ["| 0", "| 1", "| 2", "| 3"]  # by value
     assert rows[2] == ["| 1", f"{12000 / 15000:.4f}", "2000", "1000", "12000", "threshold, max_episodes |"]
     assert rows[5] == ["| Spearman rho, episodes against value", "-", "-1.00", "-1.00", "1.00", "- |"]
-    assert "1 completed trials have no stages.json" in text
+    assert "2 completed trials have no readable stages.json" in text
     single = optuna.create_study(study_name="single", storage=open_storage(str(tmp_path / "one.journal")))
     single.add_trial(optuna.trial.create_trial(params={"cap": 500}, distributions=dist, value=1.0))
     (tmp_path / "trial_0" / "stages.json").write_text(json.dumps([{"name": "train", "episodes": 5000,
