@@ -557,6 +557,43 @@ def test_the_optuna_report_shows_how_a_curriculum_searchs_trials_split_their_epi
     assert stage_split(load_study(str(tmp_path / "one.journal")), str(tmp_path / "one.journal")) == ""
 
 
+def test_pruning_rules_play_back_a_finished_search_and_name_the_best_trials_a_rule_would_cut(tmp_path):
+    """Five full trials; the best starts slowest, so a median rule that may cut at 1000 episodes cuts
+    it and one that waits until 3000 keeps it; one keeping the best 75% cuts at 3000 only the worst."""
+    from results.pruning_rules import cut_at, full_trials
+    from results.optuna_report import load_study
+    journal = tmp_path / "optuna.journal"
+    study = optuna.create_study(study_name="rules", direction="maximize", storage=open_storage(str(journal)))
+    curves = {0: [0.0, 0.0, 0.6, 0.9],     # slow, then the best
+              1: [0.3, 0.4, 0.5, 0.6], 2: [0.2, 0.3, 0.4, 0.5], 3: [0.3, 0.5, 0.5, 0.55],
+              4: [0.0, 0.05, 0.05, 0.1]}   # the worst throughout
+    for n, curve in curves.items():
+        study.add_trial(optuna.trial.create_trial(
+            params={"x": float(n)}, distributions={"x": FloatDistribution(0, 10)}, value=curve[-1],
+            intermediate_values=dict(zip((1000, 2000, 3000, 4000), curve))))
+    study.add_trial(optuna.trial.create_trial(params={"x": 9.0}, distributions={"x": FloatDistribution(0, 10)},
+                                              state=TrialState.PRUNED, intermediate_values={1000: 0.0}))
+    trials = full_trials(load_study(str(journal)))
+    assert sorted(t.number for t in trials) == [0, 1, 2, 3, 4]  # the pruned one is not played back
+    by = {t.number: t for t in trials}
+    others = [t for t in trials if t.number != 0]
+    assert cut_at(by[0], others, 1000, 50, True) == 1000
+    assert cut_at(by[0], others, 2000, 50, True) == 2000
+    assert cut_at(by[0], others, 3000, 50, True) is None  # by 3000 it is above the others' median
+    assert cut_at(by[4], others[:3], 1000, 75, True) == 1000 and cut_at(by[1], others[1:], 1000, 75, True) is None
+    res = run(["results.pruning_rules", str(journal), "--warmup", "1000", "3000", "--percentile", "50", "75",
+               "--top", "2"], script="-m")
+    assert res.returncode == 0, res.stderr[-2000:]
+    rows = {tuple(r.split(" | ")[:2]): r.split(" | ")[2:] for r in res.stdout.splitlines() if r.startswith("| ")}
+    assert "the best 2: 0 (0.9000), 1 (0.6000)" in res.stdout
+    assert rows["| 50", "1000"][1] == "0 (1000)" and rows["| 75", "1000"][:2] == ["2 of 5", "0 (1000)"]
+    assert rows["| 50", "3000"][1] == "none" and rows["| 75", "3000"][:2] == ["1 of 5", "none"]  # the worst alone
+    for args, says in (([str(tmp_path / "none.journal")], "no such file"),
+                       ([str(journal), "--percentile", "100"], "--percentile 100: must be in (0, 100)")):
+        res = run(["results.pruning_rules", *args], script="-m")
+        assert res.returncode == 2 and says in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
+
+
 def test_the_importance_figure_draws_the_same_bytes_whatever_the_hash_seed(tmp_path):
     """Parameters whose importances tie (pairs of columns that hold the same values) keep one order:
     Optuna gathers the names in a set, whose order follows PYTHONHASHSEED, a process's own."""
