@@ -494,10 +494,10 @@ def test_the_hyperband_preset_prunes_trials_whose_evaluations_trail_at_its_rungs
     importlib.import_module("run")
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         cfg = compose(config_name="config", overrides=["search=stage_lengths_hyperband"], return_hydra_config=True)
-        median = compose(config_name="config", overrides=["search=stage_lengths"], return_hydra_config=True)
+        plain = compose(config_name="config", overrides=["search=stage_lengths"], return_hydra_config=True)
     spec = OmegaConf.to_container(cfg.hydra.sweeper.pruner)
-    assert spec["name"] == "hyperband" and median.hydra.sweeper.pruner.name == "median"
-    assert cfg.hydra.sweeper.params == median.hydra.sweeper.params  # the same search space
+    assert spec["name"] == "hyperband" and plain.hydra.sweeper.pruner.name == "percentile"
+    assert cfg.hydra.sweeper.params == plain.hydra.sweeper.params  # the same search space
     study = optuna.create_study(direction="maximize", pruner=make_pruner(spec), study_name=cfg.hydra.sweeper.study_name,
                                 storage=open_storage(str(tmp_path / "hb.journal")))
 

@@ -1,5 +1,5 @@
 # @package _global_
-# The stage-length search without its pruner: what search=stage_lengths (median pruner) and
+# The stage-length search without its pruner: what search=stage_lengths (percentile pruner) and
 # search=stage_lengths_hyperband share. A pruner's options are a dict Hydra merges key by key,
 # so each preset names its whole pruner and neither inherits the other's.
 # How to split a fixed budget (15000 episodes: curriculum=three_stage_budget, task/stage_lengths.yaml)
