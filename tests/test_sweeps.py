@@ -410,7 +410,7 @@ def test_every_sampler_and_pruner_named_in_the_config_builds_and_runs():
     assert isinstance(halving, optuna.pruners.SuccessiveHalvingPruner)
 
 
-@pytest.mark.parametrize("preset", ["shaping", "stage_lengths", "stage_lengths_hyperband", "thresholds", "reinforce", "ppo",
+@pytest.mark.parametrize("preset", ["shaping", "shaping_percentile", "stage_lengths", "stage_lengths_hyperband", "thresholds", "reinforce", "ppo",
                                     "ppo_hyperband"])
 def test_each_search_preset_selects_the_sweeper_and_searches_keys_the_config_has(preset):
     from hydra import compose, initialize_config_dir
