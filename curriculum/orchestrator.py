@@ -90,7 +90,7 @@ class Orchestrator:
     def __init__(self, cfg: ExperimentConfig, run_dir: Path, checkpoint: Optional[dict] = None,
                  report: Optional[Callable[[int, float, bool], None]] = None):
         self.cfg, self.run_dir = cfg, Path(run_dir)
-        self.report = report  # report(scheduled_episode, eval_success_rate, in_final_stage) after each eval
+        self.report = report  # report(scheduled_episode, eval_success_rate, ask_pruner) after each eval
         # as plain data once: every checkpoint records it, and converting costs 0.1 s a time
         self.config = full_config(cfg)
         self.digest = digest(self.config)  # a study run again recognises this run by it (curriculum/restart.py)
@@ -517,8 +517,9 @@ class Orchestrator:
         self.evals.write(row)
         self.log.evaluation(row)
         self.evals.flush()
-        if self.report is not None:  # at the scheduled point, the same steps in every trial
-            self.report(scheduled, rate, final)
+        if self.report is not None:  # at the scheduled point, the same steps in every trial; the pruner
+            # is asked in the final stage before the run's last evaluation (after it, a cut saves nothing)
+            self.report(scheduled, rate, final and scheduled < self.planned)
 
     def _checkpoint(self, env, obs, acc, length, promo, sampler=None, draw_rng=None, scores=None, away=None) -> None:
         """Everything the loop needs to go on exactly; env None at a stage boundary. Composer

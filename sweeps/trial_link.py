@@ -7,7 +7,9 @@ scheduled point k * eval.every, so that every trial reports at the same steps) a
 study's pruner says so, which it asks only in the curriculum's final stage: before it a trial's
 evaluations on the final task measure the detour its earlier stages take, which pays (or not)
 only once it plays the final task, so a pruner there would answer the stage-length question by
-cutting long early stages. The sweeper, not the job, tells the trial's final state.
+cutting long early stages. Nor is it asked at the run's last evaluation: a trial that has played
+its whole budget completes with its value (search=shaping's median rule had cut one there).
+The sweeper, not the job, tells the trial's final state.
 """
 from __future__ import annotations
 
@@ -42,9 +44,9 @@ class TrialLink:
         write_json(Path(run_dir) / "trial.json", {"study": cfg.study, "storage": cfg.storage,
                                                    "number": cfg.number})
 
-    def report(self, episodes: int, success_rate: float, final_stage: bool) -> None:
+    def report(self, episodes: int, success_rate: float, ask_pruner: bool) -> None:
         if self.multi_objective:
             return
         self.trial.report(success_rate, step=episodes)
-        if final_stage and self.trial.should_prune():
+        if ask_pruner and self.trial.should_prune():
             raise Pruned(f"pruned by the study's pruner at episode {episodes} (success {success_rate:.3f})")

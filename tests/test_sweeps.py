@@ -131,6 +131,20 @@ def test_a_curriculum_trial_is_pruned_only_once_it_plays_its_final_stage(tmp_pat
     assert {stage for _, stage in stages[:-1]} == {0, 1}  # and the earlier stages' evaluations did not prune
 
 
+def test_a_trial_is_not_pruned_at_its_last_evaluation(tmp_path):
+    """The always-pruning pruner: evaluated only at its last episode (8 of 8), the trial completes
+    with its value, since a cut there saves nothing; evaluated at 4 as well, it is cut there."""
+    for every, state in ((8, TrialState.COMPLETE), (4, TrialState.PRUNED)):
+        res = run(SWEEP + ["hydra.sweeper.n_trials=1", "hydra.sweeper.pruner.name=threshold",
+                           "+hydra.sweeper.pruner.options.lower=1.1", f"eval.every={every}",
+                           f"hydra.sweep.dir={tmp_path / str(every)}"])
+        assert res.returncode == 0, res.stderr[-2000:]
+        (t,) = trials(tmp_path / str(every) / "optuna.journal")
+        assert t.state == state and max(t.intermediate_values) == (8 if every == 8 else 4), (every, t.state)
+    (done,) = trials(tmp_path / "8" / "optuna.journal")
+    assert done.value == done.intermediate_values[8]  # its value is its last evaluation, as any complete trial's
+
+
 def test_a_diverging_trial_is_failed_with_its_reason_and_the_sweep_goes_on(tmp_path):
     res = run(SWEEP + ["hydra.sweeper.n_trials=2", "agent.policy_lr=1e12", "agent.value_lr=1e12",
                        "agent.max_grad_norm=1e30", "curriculum.stages.train.episodes=200", "eval.every=0",
