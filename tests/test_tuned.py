@@ -106,4 +106,4 @@ def test_each_validation_study_plays_its_searchs_task_on_seeds_the_search_never_
                 base = compose(config_name="config", overrides=[*head, f"{group}={presets[cond]}"])
                 own = yaml.safe_load(files[cond].read_text())
                 assert own.pop("defaults") == [presets[cond], "_self_"]
-                assert plain(cfg[group]) == {**plain(base[group]), **own}
+                assert plain(cfg[group]) == plain(OmegaConf.merge(base[group], own))  # nested keys merge key by key

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=2.174645194004499
+- reward.terms.second_touch.weight=2.445176901579154
+- reward.terms.goal_after_all_touched.weight=1.8251014282310072
+- reward.terms.ball_approach.weight=2.638368235844552
+- reward.terms.ball_progress.weight=1.0819711408912598
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=10

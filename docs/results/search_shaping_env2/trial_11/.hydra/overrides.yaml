@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=0.619879461876482
+- reward.terms.second_touch.weight=2.0206672059266517
+- reward.terms.goal_after_all_touched.weight=1.6576226886176724
+- reward.terms.ball_approach.weight=2.023539048244527
+- reward.terms.ball_progress.weight=2.8792412272385177
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=11

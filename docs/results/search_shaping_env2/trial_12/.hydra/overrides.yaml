@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.6446886999037973
+- reward.terms.second_touch.weight=0.4663122726722476
+- reward.terms.goal_after_all_touched.weight=1.5761901952933657
+- reward.terms.ball_approach.weight=1.928833451296197
+- reward.terms.ball_progress.weight=2.551840913191993
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=12

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.469648168023883
+- reward.terms.second_touch.weight=0.7381024717314921
+- reward.terms.goal_after_all_touched.weight=6.747265186774925
+- reward.terms.ball_approach.weight=1.1070348446936091
+- reward.terms.ball_progress.weight=2.308089175101165
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=13

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=2.558716529859974
+- reward.terms.second_touch.weight=1.4707743835515343
+- reward.terms.goal_after_all_touched.weight=8.972412009187172
+- reward.terms.ball_approach.weight=1.3106754508228002
+- reward.terms.ball_progress.weight=2.861179835216132
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=14

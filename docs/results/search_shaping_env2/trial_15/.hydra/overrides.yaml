@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=0.9047206255126509
+- reward.terms.second_touch.weight=1.6308437155157016
+- reward.terms.goal_after_all_touched.weight=1.6040863810386459
+- reward.terms.ball_approach.weight=2.106360408800511
+- reward.terms.ball_progress.weight=2.184219562390891
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=15

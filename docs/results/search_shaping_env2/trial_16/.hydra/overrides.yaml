@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.0511155371268623
+- reward.terms.second_touch.weight=1.766212085763751
+- reward.terms.goal_after_all_touched.weight=9.772359759298366
+- reward.terms.ball_approach.weight=1.580841643504828
+- reward.terms.ball_progress.weight=2.166645334808171
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=16

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.1667316741154634
+- reward.terms.second_touch.weight=1.0805635646778258
+- reward.terms.goal_after_all_touched.weight=1.950917387707747
+- reward.terms.ball_approach.weight=1.4589817292154796
+- reward.terms.ball_progress.weight=2.940829911387756
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=17

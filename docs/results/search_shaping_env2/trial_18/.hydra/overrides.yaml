@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.6373886834494413
+- reward.terms.second_touch.weight=2.5036252253231046
+- reward.terms.goal_after_all_touched.weight=1.2197228174499228
+- reward.terms.ball_approach.weight=2.119976825191534
+- reward.terms.ball_progress.weight=2.4214191274140378
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=18

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.053493552092101
+- reward.terms.second_touch.weight=1.3143226799233203
+- reward.terms.goal_after_all_touched.weight=3.692144116831915
+- reward.terms.ball_approach.weight=2.4925292130773764
+- reward.terms.ball_progress.weight=2.3884764598051462
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=19

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.8899059502465856
+- reward.terms.second_touch.weight=1.473331847691095
+- reward.terms.goal_after_all_touched.weight=2.3865320794807166
+- reward.terms.ball_approach.weight=1.4560851250796971
+- reward.terms.ball_progress.weight=2.186021600278444
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=20

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.6088214105677818
+- reward.terms.second_touch.weight=2.045837591021712
+- reward.terms.goal_after_all_touched.weight=1.8148871087056002
+- reward.terms.ball_approach.weight=2.016441733435945
+- reward.terms.ball_progress.weight=1.9986178640439782
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=21

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.5439660283438448
+- reward.terms.second_touch.weight=1.7239532908654769
+- reward.terms.goal_after_all_touched.weight=9.115634422846474
+- reward.terms.ball_approach.weight=1.0779595486178424
+- reward.terms.ball_progress.weight=1.7727534853219606
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=22

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.6227801277243057
+- reward.terms.second_touch.weight=1.9264484740106582
+- reward.terms.goal_after_all_touched.weight=2.6037584192479235
+- reward.terms.ball_approach.weight=1.7117440288225314
+- reward.terms.ball_progress.weight=2.8236066882519175
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=23

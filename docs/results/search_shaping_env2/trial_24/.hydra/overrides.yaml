@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.0802189211192532
+- reward.terms.second_touch.weight=1.8689336838034931
+- reward.terms.goal_after_all_touched.weight=2.258385558865046
+- reward.terms.ball_approach.weight=1.3922528937619063
+- reward.terms.ball_progress.weight=1.142943869879137
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=24

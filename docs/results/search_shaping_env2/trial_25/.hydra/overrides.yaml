@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=2.2076786994767046
+- reward.terms.second_touch.weight=1.8462517821044213
+- reward.terms.goal_after_all_touched.weight=1.8507372350714217
+- reward.terms.ball_approach.weight=1.617315596053919
+- reward.terms.ball_progress.weight=1.1327038552264002
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=25

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.960317393438557
+- reward.terms.second_touch.weight=1.5210730551750968
+- reward.terms.goal_after_all_touched.weight=1.749085524174559
+- reward.terms.ball_approach.weight=2.0827080552166892
+- reward.terms.ball_progress.weight=2.1761352160117915
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=26

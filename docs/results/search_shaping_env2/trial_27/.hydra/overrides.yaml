@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.688254234563023
+- reward.terms.second_touch.weight=0.8324280617141879
+- reward.terms.goal_after_all_touched.weight=5.628466574968719
+- reward.terms.ball_approach.weight=2.0907149030825423
+- reward.terms.ball_progress.weight=2.411276690744129
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=27

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=0.49263916867401536
+- reward.terms.second_touch.weight=1.6805098407498493
+- reward.terms.goal_after_all_touched.weight=1.2100288268394985
+- reward.terms.ball_approach.weight=1.5648973836839666
+- reward.terms.ball_progress.weight=2.7428915680313932
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=28

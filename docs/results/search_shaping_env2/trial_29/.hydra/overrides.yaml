@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=0.837306950847625
+- reward.terms.second_touch.weight=1.1163456997081087
+- reward.terms.goal_after_all_touched.weight=13.309347447268456
+- reward.terms.ball_approach.weight=0.9706097147058195
+- reward.terms.ball_progress.weight=2.258136900409051
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=29

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.446579338480064
+- reward.terms.second_touch.weight=0.6737419208850963
+- reward.terms.goal_after_all_touched.weight=17.908482828967582
+- reward.terms.ball_approach.weight=1.133252781476308
+- reward.terms.ball_progress.weight=2.6819337725827546
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=30

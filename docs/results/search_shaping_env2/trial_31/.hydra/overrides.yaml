@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.4335973627447474
+- reward.terms.second_touch.weight=1.671503059446795
+- reward.terms.goal_after_all_touched.weight=5.586142320539319
+- reward.terms.ball_approach.weight=1.299520088743182
+- reward.terms.ball_progress.weight=2.526995899195639
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=31

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.7825298041550834
+- reward.terms.second_touch.weight=0.8007674634669895
+- reward.terms.goal_after_all_touched.weight=12.949027851481691
+- reward.terms.ball_approach.weight=1.8896218702754304
+- reward.terms.ball_progress.weight=2.6485296220110306
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=32

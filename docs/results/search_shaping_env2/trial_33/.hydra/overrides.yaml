@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.0556320665975794
+- reward.terms.second_touch.weight=0.9494786979031736
+- reward.terms.goal_after_all_touched.weight=7.483161028673679
+- reward.terms.ball_approach.weight=1.283352655940952
+- reward.terms.ball_progress.weight=2.741718625216985
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=33

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=0.9632976865825758
+- reward.terms.second_touch.weight=0.8845354064885101
+- reward.terms.goal_after_all_touched.weight=13.145722744412481
+- reward.terms.ball_approach.weight=1.4349702814195056
+- reward.terms.ball_progress.weight=1.9766042292702841
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=34

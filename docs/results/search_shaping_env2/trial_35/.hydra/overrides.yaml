@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.1573107597913022
+- reward.terms.second_touch.weight=1.5449991613289753
+- reward.terms.goal_after_all_touched.weight=15.717352684216387
+- reward.terms.ball_approach.weight=0.8156917484278855
+- reward.terms.ball_progress.weight=2.157649516475656
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=35

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.0134541350947202
+- reward.terms.second_touch.weight=0.9904837759656884
+- reward.terms.goal_after_all_touched.weight=12.505734881345266
+- reward.terms.ball_approach.weight=0.6916042373258743
+- reward.terms.ball_progress.weight=2.528215012103062
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=36

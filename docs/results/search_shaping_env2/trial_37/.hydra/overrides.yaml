@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=2.0349200047780838
+- reward.terms.second_touch.weight=0.555050368061783
+- reward.terms.goal_after_all_touched.weight=17.179557509709028
+- reward.terms.ball_approach.weight=1.1857049248021647
+- reward.terms.ball_progress.weight=2.6743173823388395
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=37

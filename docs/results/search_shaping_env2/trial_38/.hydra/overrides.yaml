@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.4657293546801833
+- reward.terms.second_touch.weight=0.9314127669005807
+- reward.terms.goal_after_all_touched.weight=18.344575025618717
+- reward.terms.ball_approach.weight=1.0789102182163264
+- reward.terms.ball_progress.weight=2.760646507076408
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=38

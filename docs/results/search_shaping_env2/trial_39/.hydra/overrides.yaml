@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=0.975040177019411
+- reward.terms.second_touch.weight=0.3722923066109456
+- reward.terms.goal_after_all_touched.weight=24.41150368401057
+- reward.terms.ball_approach.weight=1.4445650362726257
+- reward.terms.ball_progress.weight=2.4230465972756523
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=39

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=1.4803165788261388
+- reward.terms.second_touch.weight=1.8262429650536185
+- reward.terms.goal_after_all_touched.weight=1.5062805341210401
+- reward.terms.ball_approach.weight=1.859637423892807
+- reward.terms.ball_progress.weight=2.584379734768075
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=4

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=0.5335516948152853
+- reward.terms.second_touch.weight=1.716368817797434
+- reward.terms.goal_after_all_touched.weight=10.011900907406005
+- reward.terms.ball_approach.weight=0.6910250673017975
+- reward.terms.ball_progress.weight=0.8153995003871574
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=5

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=2.0475255674751596
+- reward.terms.second_touch.weight=0.8168140450963106
+- reward.terms.goal_after_all_touched.weight=4.467828280272293
+- reward.terms.ball_approach.weight=2.012453690731184
+- reward.terms.ball_progress.weight=0.5982691391346971
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=6

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=0.4714067765405181
+- reward.terms.second_touch.weight=2.1222749255543873
+- reward.terms.goal_after_all_touched.weight=37.73251785120407
+- reward.terms.ball_approach.weight=0.940151116383105
+- reward.terms.ball_progress.weight=0.01167850523180236
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=7

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=2.980742721104057
+- reward.terms.second_touch.weight=2.0631809491793245
+- reward.terms.goal_after_all_touched.weight=1.3356551970289092
+- reward.terms.ball_approach.weight=1.4005797051210847
+- reward.terms.ball_progress.weight=1.9121581919755597
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=8

@@ -1,0 +1,11 @@
+- search=shaping
+- sim.nthread=1
+- progress=False
+- reward.terms.first_touch.weight=0.4493122421425745
+- reward.terms.second_touch.weight=1.7534271451049834
+- reward.terms.goal_after_all_touched.weight=2.1478705082156795
+- reward.terms.ball_approach.weight=2.7141384722001303
+- reward.terms.ball_progress.weight=1.0685960222679776
+- trial.study='shaping'
+- trial.storage='/work/study2/runs/studies/search_shaping_env2/optuna.journal'
+- trial.number=9
