@@ -6,15 +6,15 @@ which of the best trials it would have cut.
     python -m results.pruning_rules docs/results/search_shaping_env2/optuna.journal.gz
     python -m results.pruning_rules docs/results/search_ppo_env3 --warmup 1500 3000 --percentile 50 75
 
-The rule is Optuna's PercentilePruner: from step `warmup` on, at each evaluation before a
-trial's last, the trial is cut when its best value so far falls outside the best `percentile`
-percent of the other trials' values at that step (50: below their median; 75: below their
-lowest quarter, which cuts fewer; 25: outside their best quarter). Played against every other completed trial (hindsight: the search itself
-judged each trial against those completed by then), only trials that ran to the longest's
-length, so the table reads as: had this rule run, would the winner have survived, and at what
-saving. A rule that cuts the best trials spends its savings on the answer. SOURCE is as for
-results.tuned: a search or published search directory, a journal (.gz) or an RDB URL. A
-missing storage or too few full trials (3) is one line, exit code 2.
+The rule is Optuna's PercentilePruner (tested against it): from step `warmup` on, at each
+evaluation before a trial's last, the trial is cut when its best value so far falls outside the
+best `percentile` percent of the other trials' values at that step (50: below their median; 75:
+below their lowest quarter, which cuts fewer; 25: outside their best quarter). Each trial is
+played against every other completed trial of full length (hindsight: the search judged it
+against those completed by then), so the table reads as: had this rule run, would the winner
+have survived, and at what saving. A rule that cuts the best trials spends its savings on the
+answer. SOURCE is as for results.tuned: a search or published search directory, a journal
+(.gz) or an RDB URL. A missing storage or fewer than 3 full trials is one line, exit code 2.
 """
 from __future__ import annotations
 

@@ -595,6 +595,18 @@ def test_pruning_rules_play_back_a_finished_search_and_name_the_best_trials_a_ru
     assert cut_at(by[0], others, 2000, 50, True) == 2000
     assert cut_at(by[0], others, 3000, 50, True) is None  # by 3000 it is above the others' median
     assert cut_at(by[4], others[:3], 1000, 75, True) == 1000 and cut_at(by[1], others[1:], 1000, 75, True) is None
+    for percentile, warmup in ((50, 1000), (75, 1000), (50, 3000)):  # as Optuna's own pruner judges trial 0
+        real = optuna.create_study(direction="maximize", pruner=optuna.pruners.PercentilePruner(
+            percentile, n_startup_trials=0, n_warmup_steps=warmup))
+        for t in others:
+            real.add_trial(t)
+        live, cut = real.ask(), None
+        for step, value in sorted(by[0].intermediate_values.items())[:-1]:
+            live.report(value, step)
+            if live.should_prune():
+                cut = step
+                break
+        assert cut == cut_at(by[0], others, warmup, percentile, True), (percentile, warmup)
     res = run(["results.pruning_rules", str(journal), "--warmup", "1000", "3000", "--percentile", "50", "75",
                "--top", "2"], script="-m")
     assert res.returncode == 0, res.stderr[-2000:]
