@@ -74,7 +74,8 @@ def test_a_study_on_ray_gives_a_local_runs_rows_and_continues_after_the_cluster_
     cluster stops with the second under way; started again, the same command skips the finished
     job and resumes the other; both equal the same jobs run locally."""
     address, start_cluster, stop_cluster = cluster
-    sweep, ref, length = tmp_path / "ray", tmp_path / "joblib", "curriculum.stages.train.episodes=100"
+    # 300 episodes: at 100 the second job ran to its end while `ray stop` took effect (idle AMD EPYC, 2026-12-24)
+    sweep, ref, length = tmp_path / "ray", tmp_path / "joblib", "curriculum.stages.train.episodes=300"
     # the same jobs run here, one after the other, while the cluster's starts and stops leave a core idle
     local = start([*STUDY, "seed=0,1", length, f"hydra.sweep.dir={ref}"], env=ENV)
     proc = start([*STUDY, *on_ray(address), "seed=0,1", length, f"hydra.sweep.dir={sweep}"], env=ENV)
