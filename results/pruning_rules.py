@@ -39,8 +39,10 @@ def cut_at(trial, others: list, warmup: int, percentile: float, maximize: bool):
     for step in steps[:-1]:  # the last evaluation is the trial's value: nothing left to save
         value = trial.intermediate_values[step]
         best = value if best is None else (max(best, value) if maximize else min(best, value))
+        if step < warmup:
+            continue
         there = [u.intermediate_values[step] for u in others if step in u.intermediate_values]
-        if step < warmup or not there:
+        if not there:
             continue
         bar = float(np.percentile(there, 100 - percentile if maximize else percentile))
         if (best < bar) if maximize else (best > bar):
