@@ -32,6 +32,7 @@ eval:
   every: 500              # training episodes between evaluations on the final task; 0 = off
   episodes: 32
   greedy: false
+  final_evals: 1          # the eval objective: the mean of the last this many evaluations
   opponents: []           # a fixed panel of defenders every evaluation plays (README: opponents)
 
 hydra:

@@ -38,6 +38,9 @@ class EvalConfig:
     every: int = 500  # training episodes between evaluations; 0 turns evaluation off
     episodes: int = 32  # episodes per evaluation (run in parallel)
     greedy: bool = False  # true: the policy's mean action; false: sampled actions
+    # the eval objective: the mean of the last this many evaluations (compare.py --final-evals),
+    # so a search ranks trials on more than one noisy evaluation
+    final_evals: int = 1
     # a fixed panel of defenders every evaluation plays on the final task (curriculum/evaluation.py):
     # entries {opponents: ..., opponent_speed: ..., name: ...}; [] = the final task as it is
     opponents: List[Any] = field(default_factory=list)
@@ -102,6 +105,9 @@ def validate(cfg: ExperimentConfig) -> ExperimentConfig:
     if cfg.eval.every < 0 or cfg.eval.episodes < 1:
         raise ConfigError(f"eval.every={cfg.eval.every}, eval.episodes={cfg.eval.episodes}: "
                           "every must be >= 0 and episodes >= 1")
+    if cfg.eval.final_evals < 1:
+        raise ConfigError(f"eval.final_evals={cfg.eval.final_evals}: must be >= 1 (the objective's "
+                          "number of last evaluations)")
     from curriculum.evaluation import panel
     panel(cfg)
     if cfg.checkpoint_every < 1:

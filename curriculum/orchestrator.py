@@ -132,7 +132,7 @@ class Orchestrator:
                                   f"learner's values, and agent {cfg.agent['name']!r} has none; "
                                   "use another sampler or an agent with a value function")
         self.state = dict(stage=0, episodes=0, env_steps=0, sim_seconds=0.0, evals=0, updates=0, wall=0.0,
-                          stage_log=[], last_eval=None, final_window=[], curriculum_rows=0)
+                          stage_log=[], last_eval=None, recent_evals=[], final_window=[], curriculum_rows=0)
         self.resume_point = None  # a mid-stage checkpoint, consumed by the first _run_stage
         if checkpoint is not None:  # read and checked by curriculum.checkpoint
             if checkpoint["layout"] != self.layout:
@@ -494,6 +494,7 @@ class Orchestrator:
         rate = float(success.mean())
         st["evals"] += 1
         st["last_eval"] = rate
+        st["recent_evals"] = (st.get("recent_evals", []) + [rate])[-cfg.eval.final_evals:]
         # recorded at its scheduled episode k * eval.every: environments that end in the same step
         # can carry the count a few episodes past it, and seeds should share one x grid
         scheduled = cfg.eval.every * (st["episodes"] // cfg.eval.every)
@@ -569,8 +570,8 @@ class Orchestrator:
 
     def objective(self) -> float:
         use_eval = self.cfg.objective == "eval" or (self.cfg.objective == "auto" and self.cfg.eval.every > 0)
-        if use_eval and self.state["last_eval"] is not None:
-            return self.state["last_eval"]
+        if use_eval and self.state["last_eval"] is not None:  # a checkpoint from before final_evals has only it
+            return float(np.mean(self.state.get("recent_evals") or [self.state["last_eval"]]))
         return self._final_rate()
 
     def _summary(self, status: str) -> dict:

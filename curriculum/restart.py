@@ -27,7 +27,7 @@ LATER_KEYS = {"env.opponents": "still", "env.opponent_speed": 1.0, "eval.opponen
               "opponent.team_change": 1000, "opponent.latest_ratio": 1.0, "opponent.snapshot_every": 10,
               "opponent.window": 10, "opponent.sampler": "uniform", "opponent.elo_k": 16.0,
               "opponent.anchors": [], "opponent.saved": None, "agent.fused": False,
-              "sim.cross_cpu": False}
+              "sim.cross_cpu": False, "eval.final_evals": 1}
 LATER_SECTIONS = ("opponent",)  # sections added later: left out of a run's identity when empty
 
 

@@ -74,6 +74,19 @@ def test_a_tiny_three_stage_run_writes_every_file_consistently(tiny_run):
     assert summary["objective"] == pytest.approx(float(evals[-1]["success_rate"]))
 
 
+def test_the_eval_objective_is_the_mean_of_the_last_final_evals_evaluations():
+    from types import SimpleNamespace
+    from curriculum.orchestrator import Orchestrator
+    orch = object.__new__(Orchestrator)  # objective() reads only the config and the progress
+    orch.cfg = SimpleNamespace(objective="auto", eval=SimpleNamespace(every=500, final_evals=3))
+    orch.state = {"last_eval": 0.75, "recent_evals": [0.25, 0.5, 0.75], "final_window": [1, 0]}
+    assert orch.objective() == pytest.approx(0.5)
+    del orch.state["recent_evals"]  # a checkpoint written before eval.final_evals: its last evaluation
+    assert orch.objective() == 0.75
+    orch.cfg.objective = "train"
+    assert orch.objective() == 0.5
+
+
 PPO = ["agent=ppo", "agent.rollout_steps=6", *FEW_EPOCHS]
 REINFORCE = ["agent.episodes_per_update=2"]  # stages of 9-11 episodes: several updates in each
 
@@ -229,6 +242,7 @@ def test_episodes_scale_shrinks_every_stage_and_keeps_the_shape(tmp_path):
     (["agent=ppo", "+agent.policy_lr=1e-3"], "agent.policy_lr: not an option of agent 'ppo'; its options: "),
     (["agent=ppo", "agent.clip_coef=-1"], "agent.clip_coef=-1.0: must be > 0"),
     (["curriculum.episodes_scale=0"], "curriculum.episodes_scale=0.0: must be > 0"),
+    (["eval.final_evals=0"], "eval.final_evals=0: must be >= 1"),
     (["env.control_timestep=-0.1"], "env.control_timestep=-0.1: must be > 0"),
     (["env.control_timestep=0.0123"], "env.control_timestep=0.0123: must be a whole multiple of env.physics_timestep"),
     (["+reward.terms.ball_progress.weight=1", "+reward.terms.ball_progress.gate=after_goal"],

@@ -6,7 +6,7 @@
 # (search_space/task/stage_lengths.yaml), 5 fresh seeds each. The preset is written from the search:
 #   python -m results.tuned runs/studies/search_stage_lengths_env3 --group curriculum --base three_stage_budget --name three_stage_budget_tuned
 #   python run.py -m +experiment=validate_stage_lengths_env3 hydra/launcher=joblib hydra.launcher.n_jobs=2 sim.nthread=1
-#   python compare.py runs/studies/validate_stage_lengths_env3 --level 0.3 --baseline curriculum=three_stage_budget
+#   python compare.py runs/studies/validate_stage_lengths_env3 --level 0.3 --final-evals 3 --baseline curriculum=three_stage_budget
 #   python -m results.optuna_report runs/studies/search_stage_lengths_env3/optuna.journal --out runs/studies/search_stage_lengths_env3/optuna --validation runs/studies/validate_stage_lengths_env3
 defaults:
   - /search_space/task: stage_lengths

@@ -16,3 +16,7 @@ agent: {fused: true}
 eval:
   every: 500
   episodes: 32
+  # a trial's value is the mean of its last 3 evaluations (14000-15000 episodes): in the published
+  # searches consecutive final evaluations differ by their binomial noise alone (sd 0.085 in
+  # search=ppo, 0.087 expected), so one evaluation ranks trials on noise and the best is flattered
+  final_evals: 3
