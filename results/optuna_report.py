@@ -136,10 +136,25 @@ def write_trials(study, path: Path) -> None:
                         t.user_attrs.get("run_dir", "")])
 
 
-def best_table(study, top: int) -> str:
+def completed(study) -> list:
+    """The study's completed trials with a value, the best first."""
     from optuna.trial import TrialState
-    done = [t for t in study.get_trials(deepcopy=False) if t.state == TrialState.COMPLETE]
-    done.sort(key=lambda t: t.value, reverse=study.direction.name == "MAXIMIZE")
+    done = [t for t in study.get_trials(deepcopy=False) if t.state == TrialState.COMPLETE and t.value is not None]
+    return sorted(done, key=lambda t: t.value, reverse=study.direction.name == "MAXIMIZE")
+
+
+def rank_correlation(x: list, y: list) -> float:
+    """Spearman's rho of x against y; nan with fewer than 3 pairs or either side constant."""
+    import math
+
+    from scipy import stats
+    if len(x) < 3 or len(set(x)) < 2 or len(set(y)) < 2:
+        return math.nan
+    return float(stats.spearmanr(x, y).statistic)
+
+
+def best_table(study, top: int) -> str:
+    done = completed(study)
     keys = sorted({k for t in done for k in t.params})
     states = {}
     for t in study.get_trials(deepcopy=False):
@@ -205,9 +220,8 @@ def pruning_check(study) -> str:
 
     from optuna.trial import TrialState
     from scipy import stats
-    trials = study.get_trials(deepcopy=False)
-    pruned = [t for t in trials if t.state == TrialState.PRUNED and t.intermediate_values]
-    done = [t for t in trials if t.state == TrialState.COMPLETE and t.value is not None]
+    pruned = [t for t in study.get_trials(deepcopy=False) if t.state == TrialState.PRUNED and t.intermediate_values]
+    done = completed(study)
     if not pruned:
         return ""
     text = ("\nPruning, checked on the completed trials:\n\n| pruned at episode | trials pruned there "
@@ -216,9 +230,7 @@ def pruning_check(study) -> str:
     ends = [max(t.intermediate_values) for t in pruned]  # the episode of each pruned trial's last evaluation
     for step in sorted(set(ends)):
         there = [(t.intermediate_values[step], t.value) for t in done if step in t.intermediate_values]
-        rho = math.nan
-        if len(there) >= 3 and len({a for a, _ in there}) > 1 and len({b for _, b in there}) > 1:
-            rho = stats.spearmanr(*zip(*there)).statistic
+        rho = rank_correlation(*map(list, zip(*there))) if there else math.nan
         text += (f"| {step} | {ends.count(step)} | {len(there)} "
                  f"| {'n/a' if math.isnan(rho) else f'{rho:.2f}'} |\n")
     text += "\n| parameter | pruned trials | completed trials | rank-sum p |\n|---|---|---|---|\n"
@@ -253,10 +265,8 @@ def stage_split(study, storage: str) -> str:
     """A curriculum search's answer as the completed trials played it: the episodes each spent in
     each stage (its stages.json; caps and thresholds only bound them, an early promotion gives
     the rest to the next stage), by value, and Spearman's rho of the value against each stage's episodes."""
-    from optuna.trial import TrialState
-    from scipy import stats
-    done = sorted((t for t in study.get_trials(deepcopy=False) if t.state == TrialState.COMPLETE and t.value is not None),
-                  key=lambda t: t.value, reverse=study.direction.name == "MAXIMIZE")
+    import math
+    done = completed(study)
     played = [(t, stages) for t in done if (stages := stages_of(t, storage))]
     names = list(dict.fromkeys(s["name"] for _, stages in played for s in stages))
     if len(names) < 2:
@@ -271,10 +281,8 @@ def stage_split(study, storage: str) -> str:
         text += (f"| {t.number} | {t.value:.4f} | {' | '.join(str(spent[n][-1]) for n in names)} "
                  f"| {', '.join(s.get('promoted_by', '?') for s in stages[:-1]) or '-'} |\n")
     values = [t.value for t, _ in played]
-    rhos = []
-    for n in names:
-        ok = len(played) >= 3 and len(set(spent[n])) > 1 and len(set(values)) > 1
-        rhos.append(f"{stats.spearmanr(spent[n], values).statistic:.2f}" if ok else "n/a")
+    rhos = [rank_correlation(spent[n], values) for n in names]
+    rhos = ["n/a" if math.isnan(r) else f"{r:.2f}" for r in rhos]
     text += f"| Spearman rho, episodes against value | - | {' | '.join(rhos)} | - |\n"
     if len(played) < len(done):
         text += f"\n{len(done) - len(played)} completed trials have no readable stages.json and are left out.\n"

@@ -23,10 +23,9 @@ import sys
 
 
 def full_trials(study) -> list:
-    """The completed trials that reported evaluations up to the longest's last step."""
-    from optuna.trial import TrialState
-    done = [t for t in study.get_trials(deepcopy=False)
-            if t.state == TrialState.COMPLETE and t.value is not None and t.intermediate_values]
+    """The completed trials that reported evaluations up to the longest's last step, the best first."""
+    from results.optuna_report import completed
+    done = [t for t in completed(study) if t.intermediate_values]
     last = max((max(t.intermediate_values) for t in done), default=None)
     return [t for t in done if max(t.intermediate_values) == last]
 
@@ -57,8 +56,7 @@ def table(study, warmups: list, percentiles: list, top: int) -> str:
         raise ConfigError(f"study {study.study_name!r} has {len(trials)} completed trials of full length; "
                           "the rules need 3 or more to play back")
     maximize = study.direction.name == "MAXIMIZE"
-    ranked = sorted(trials, key=lambda t: t.value, reverse=maximize)
-    best = ranked[:top]
+    best = trials[:top]
     length = max(trials[0].intermediate_values)
     text = (f"Study `{study.study_name}`: {len(trials)} completed trials of {length} episodes, each played back "
             f"against the other {len(trials) - 1}; the best {len(best)}: "
