@@ -141,6 +141,7 @@ eval:
   every: 500
   episodes: 32
   greedy: false
+  final_evals: 1
   opponents: []
 logger:
   name: csv

@@ -1,0 +1,5 @@
+- seed=103
+- reward=progress_tuned
+- +experiment=validate_shaping_env2
+- sim.nthread=1
+- progress=False

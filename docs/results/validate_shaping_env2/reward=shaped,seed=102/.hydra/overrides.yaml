@@ -1,0 +1,5 @@
+- seed=102
+- reward=shaped
+- +experiment=validate_shaping_env2
+- sim.nthread=1
+- progress=False
