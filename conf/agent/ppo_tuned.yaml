@@ -1,6 +1,8 @@
 # agent=ppo_tuned: trial 22 of Optuna study 'ppo' (value 0.8594; 21 of 40 trials complete),
 # ppo's values elsewhere. From docs/results/search_ppo_env3/optuna.journal.gz, written by `python -m results.tuned docs/results/search_ppo_env3 --group agent --base ppo --name ppo_tuned`.
 # A tuned value is a result only once fresh seeds confirm it (docs/reference/tuning.md).
+# On 5 fresh seeds (+experiment=validate_ppo_env3, 5000 episodes): 0.71 against ppo's 0.50
+# (+0.21, p = 0.032) (docs/results/README.md, PPO's own settings).
 defaults:
 - ppo
 - _self_

@@ -1,6 +1,8 @@
 # reward=progress_tuned: trial 4 of Optuna study 'shaping' (value 0.8438; 10 of 40 trials complete),
 # progress's values elsewhere. From docs/results/search_shaping_env2/optuna.journal.gz, written by `python -m results.tuned docs/results/search_shaping_env2 --group reward --base progress --name progress_tuned`.
 # A tuned value is a result only once fresh seeds confirm it (docs/reference/tuning.md).
+# On 5 fresh seeds (+experiment=validate_shaping_env2, 10000 episodes): 0.81 against progress's 0.79
+# (+0.01, p = 0.90): no better than its base (docs/results/README.md, the shaping magnitudes).
 defaults:
 - progress
 - _self_
