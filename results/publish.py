@@ -10,6 +10,9 @@ Logs are left out. Runs without a
 summary.json (still running or killed) are copied too, so a table of a study in
 progress says which jobs are unfinished; run it again to refresh. Every file is
 written to a temporary file and renamed, so a publish killed midway leaves no half file.
+A finished run already published with the same summary.json is left as published: a later
+sitting that skipped it rewrote its .hydra/ files (Hydra writes them before a job starts) with
+that day's composition, which may hold options added since, at their defaults.
 With --resumable, unfinished runs' checkpoints/last.pt (and a self-play run's pool/ snapshots),
 and finished runs' last checkpoints, which hold their policies only (what results.crossplay,
 results.probe, replay.py and opponent.anchors play), go to a checkpoint store (results/checkpoint_store.py: by default the git ref
@@ -116,6 +119,9 @@ def publish(src: Path, dst: Path, resumable: bool = False, store: Path = None) -
             checkpoint.unlink()
             if not any(checkpoint.parent.iterdir()):
                 checkpoint.parent.rmdir()
+        if finished(run) and (out / "summary.json").exists() \
+                and (out / "summary.json").read_bytes() == (run / "summary.json").read_bytes():
+            continue  # published as it ended: a later sitting that skipped it changed only .hydra/, Hydra's rewrite
         for name in COPY:  # each file whole or not at all: a publish can be killed midway
             if (run / name).exists():
                 write_atomic(out / name, (run / name).read_bytes())

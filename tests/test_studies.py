@@ -425,7 +425,7 @@ def test_a_study_whose_config_changed_refuses_the_old_job_and_keeps_its_files(tm
     assert OmegaConf.load(job / ".hydra" / "config.yaml").eval == OmegaConf.create(config).eval
 
 
-def test_published_results_compare_exactly_like_the_run_directories(tmp_path):
+def test_published_results_compare_exactly_like_the_run_directories_and_stay_as_published(tmp_path):
     sweep, pub = tmp_path / "study", tmp_path / "published"
     res = run(["-m", "+experiment=paper_env2", "agent=reinforce", *TINY, "seed=0,1", "curriculum.stages.train.episodes=4",
                f"hydra.sweep.dir={sweep}"])
@@ -444,6 +444,18 @@ def test_published_results_compare_exactly_like_the_run_directories(tmp_path):
         tables.append(plots)  # the same plots from both (rewards.png only if a shaping reward came)
     assert tables[0] == tables[2] and tables[1] == tables[3]
     assert "diff_final_p" in tables[0]
+    # a later sitting skips the finished jobs, and Hydra rewrites their .hydra/ with that day's
+    # composition first: publishing again leaves them as published; a job redone is published anew
+    first, second = sorted(p.parent.parent for p in sweep.glob("*/.hydra/config.yaml"))[:2]
+    published = {q: q.read_bytes() for q in pub.rglob("*") if q.is_file()}
+    for job in (first, second):
+        config = job / ".hydra" / "config.yaml"
+        config.write_text(config.read_text().replace("eval:\n", "eval:\n  added_later: 1\n", 1))
+    summary = json.loads((second / "summary.json").read_text())
+    (second / "summary.json").write_text(json.dumps({**summary, "wall_seconds": summary["wall_seconds"] + 1}))
+    publish(sweep, pub)
+    changed = {q.relative_to(pub) for q, data in published.items() if q.read_bytes() != data}
+    assert changed == {(second / name).relative_to(sweep) for name in (".hydra/config.yaml", "summary.json")}
 
 
 def uncompared_studies():
