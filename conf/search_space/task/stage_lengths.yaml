@@ -17,6 +17,7 @@ eval:
   every: 500
   episodes: 32
   # a trial's value is the mean of its last 3 evaluations (14000-15000 episodes): in the published
-  # searches consecutive final evaluations differ by their binomial noise alone (sd 0.085 in
-  # search=ppo, 0.087 expected), so one evaluation ranks trials on noise and the best is flattered
+  # searches a completed trial's last three evaluations differ by about their binomial noise
+  # (root mean square 0.085 in search=ppo, 0.078 expected of 64 episodes; search=shaping 0.091
+  # against 0.116 of 32), so one evaluation ranks the top trials on noise and flatters the best
   final_evals: 3
