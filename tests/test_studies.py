@@ -621,7 +621,7 @@ def test_the_readme_study_loop_runs_publishes_compares_and_skips_finished_jobs_w
     assert {name: digests(sweep / name) for name in jobs} == before
 
 
-@pytest.mark.parametrize("study", ["selfplay_env3"])  # the last study a sitting continued at newer commits
+@pytest.mark.parametrize("study", ["selfplay_env3", "validate_shaping_env2"])  # studies continued at newer commits
 def test_a_running_studys_finished_jobs_compose_to_their_recorded_digest_with_todays_code(study):
     """An option added since a study began is, at its default, no new job (curriculum/restart.py
     LATER_KEYS): each finished job's overrides, composed with today's conf/, give the digest its
