@@ -229,8 +229,8 @@ def pruning_check(study) -> str:
             "|---|---|---|---|\n")
     ends = [max(t.intermediate_values) for t in pruned]  # the episode of each pruned trial's last evaluation
     for step in sorted(set(ends)):
-        there = [(t.intermediate_values[step], t.value) for t in done if step in t.intermediate_values]
-        rho = rank_correlation(*map(list, zip(*there))) if there else math.nan
+        there = [t for t in done if step in t.intermediate_values]
+        rho = rank_correlation([t.intermediate_values[step] for t in there], [t.value for t in there])
         text += (f"| {step} | {ends.count(step)} | {len(there)} "
                  f"| {'n/a' if math.isnan(rho) else f'{rho:.2f}'} |\n")
     text += "\n| parameter | pruned trials | completed trials | rank-sum p |\n|---|---|---|---|\n"
