@@ -29,7 +29,7 @@ from curriculum.rerun import after as explain_after, before as explain_before  #
 from curriculum.rerun import check_unused, fresh_dir, prepare, rerun_config  # noqa: E402
 from curriculum.restart import previous  # noqa: E402
 from curriculum.checkpoint import layout_of, load as load_checkpoint  # noqa: E402
-from curriculum.run_dir import RunDirBusy, RunDirError, claimed  # noqa: E402
+from curriculum.run_dir import RunDirBusy, RunDirError, claimed, write_job_files  # noqa: E402
 from curriculum.stages import check_stage_keys  # noqa: E402
 from config_error import ConfigError  # noqa: E402
 
@@ -54,8 +54,7 @@ def resume_run(run_dir: str) -> float:
     cfg = saved_config(path, f"resume={run_dir}")
     layout = layout_of(cfg.env.max_defenders, cfg.env.history_obs)
     load_checkpoint(path, layout)  # written for this run's observations, before the lock is taken
-    with claimed(path) as claim:
-        claim.keep_hydra_files()
+    with claimed(path):
         checkpoint = load_checkpoint(path, layout)  # the holder may have written a newer one meanwhile
         # a sweep's trial was told its end by the sweeper, so a resumed run reports to nobody
         return float(train(cfg, path, checkpoint=checkpoint)["objective"])
@@ -79,16 +78,17 @@ def rerun(source: str, overrides) -> float:
     return objective
 
 
-def sweep_job(cfg: ExperimentConfig, run_dir: Path) -> float:
+def sweep_job(cfg: ExperimentConfig, run_dir: Path, files: dict) -> float:
     """One run, linked to its Optuna trial when a sweeper set trial.number. A run directory
     that already holds this run is continued: finished -> skipped, interrupted -> resumed;
-    one that another process is running in raises RunDirBusy."""
+    one that another process is running in raises RunDirBusy. `files` (.hydra/'s) are
+    written only by a job that runs."""
     validate(cfg)
-    with claimed(run_dir) as claim:
-        return _job(cfg, run_dir, claim)
+    with claimed(run_dir):
+        return _job(cfg, run_dir, files)
 
 
-def _job(cfg: ExperimentConfig, run_dir: Path, claim) -> float:
+def _job(cfg: ExperimentConfig, run_dir: Path, files: dict) -> float:
     kind, found = previous(run_dir, cfg)
     if kind == "skip":
         log.info("%s already %s: skipped (objective %s)", run_dir, found["status"], found["objective"])
@@ -97,7 +97,7 @@ def _job(cfg: ExperimentConfig, run_dir: Path, claim) -> float:
             from optuna import TrialPruned
             raise (TrialPruned if found["status"] == "pruned" else TrainingError)(found.get("reason", found["status"]))
         return float(found["objective"])
-    claim.keep_hydra_files()  # this job's config: put back at its end if a refused job overwrote it
+    write_job_files(run_dir, files)
     checkpoint = found if kind == "resume" else None
     if kind == "resume":
         log.info("%s: resuming from its checkpoint at episode %d", run_dir, found["progress"]["episodes"])
@@ -114,10 +114,12 @@ def _job(cfg: ExperimentConfig, run_dir: Path, claim) -> float:
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")
 def main(cfg) -> float:
     hydra_cfg = HydraConfig.get()
+    files = {"config.yaml": OmegaConf.to_yaml(cfg), "hydra.yaml": OmegaConf.to_yaml(HydraConfig.instance().cfg),
+             "overrides.yaml": OmegaConf.to_yaml(hydra_cfg.overrides.task)}  # as Hydra writes them
     logging.getLogger("absl").setLevel(logging.WARNING)  # dm_control's start-up INFO lines
     try:
         check_stage_keys(cfg.curriculum.stages)
-        return sweep_job(OmegaConf.to_object(cfg), Path(hydra_cfg.runtime.output_dir))
+        return sweep_job(OmegaConf.to_object(cfg), Path(hydra_cfg.runtime.output_dir), files)
     except RunDirBusy as e:
         if hydra_cfg.mode != RunMode.MULTIRUN:
             fail(str(e))

@@ -43,3 +43,4 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  output_subdir: null     # run.py writes .hydra/ itself, once a job holds its directory and runs in it

@@ -76,9 +76,7 @@ def _differences(old: dict, new: dict, prefix: str = "") -> list:
 
 def previous(run_dir: Path, cfg):
     """("start", None), ("skip", summary) or ("resume", checkpoint) for this job's run_dir.
-    A different config in the directory is an error naming the first differences; the
-    checkpoint's copy of the config is written back to .hydra/config.yaml, which Hydra
-    overwrote when the job started."""
+    A different config in the directory is an error naming the first differences."""
     run_dir = Path(run_dir)
     summary_path, ck_path = run_dir / "summary.json", run_dir / CHECKPOINT
     mine = digest(cfg)
@@ -94,8 +92,6 @@ def previous(run_dir: Path, cfg):
     found = (checkpoint or {}).get("config_digest") or (summary or {}).get("config_digest")
     if found is not None and found != mine:
         if checkpoint is not None and "config" in checkpoint:
-            (run_dir / ".hydra").mkdir(exist_ok=True)
-            (run_dir / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(checkpoint["config"]))
             changed = _differences(config_record(checkpoint["config"]), config_record(cfg))[:3]
         else:
             changed = []

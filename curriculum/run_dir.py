@@ -1,5 +1,5 @@
-"""Files of a run directory: metrics.csv, eval.csv, stages.json, summary.json, .lock (checkpoints:
-curriculum/checkpoint.py).
+"""Files of a run directory: .hydra/, metrics.csv, eval.csv, stages.json, summary.json, .lock
+(checkpoints: curriculum/checkpoint.py).
 
 JSON files and checkpoints are written to a temporary file and renamed, so a kill
 leaves either the old or the new file, never half of one.
@@ -13,8 +13,9 @@ import json
 import os
 from contextlib import contextmanager
 from pathlib import Path
-from typing import List
+from typing import Dict, List
 
+HYDRA_DIR = ".hydra"  # config.yaml, hydra.yaml, overrides.yaml (write_job_files)
 LOCK = ".lock"  # held by the process running in the directory; holds its pid
 CHECKPOINT = "checkpoints/last.pt"  # curriculum/checkpoint.py writes and reads it
 POOL = "pool"  # a self-play run's snapshots (curriculum/pool.py)
@@ -30,23 +31,6 @@ class RunDirError(RuntimeError):
 
 class RunDirBusy(RunDirError):
     """Another live process is running in this run directory."""
-
-
-class Claim:
-    """A run directory held by this process (see claimed)."""
-
-    def __init__(self, run_dir: Path):
-        self.run_dir, self.saved = run_dir, {}
-
-    def keep_hydra_files(self) -> None:
-        """From here on .hydra/ is this run's own. Hydra writes it before a job can look for
-        the lock, so a refused job overwrites it: the holder puts these copies back at the end."""
-        self.saved = {q: q.read_bytes() for q in (self.run_dir / ".hydra").glob("*.yaml")}
-
-    def release(self) -> None:
-        for q, data in self.saved.items():
-            if not q.exists() or q.read_bytes() != data:
-                write_atomic(q, data)
 
 
 @contextmanager
@@ -69,11 +53,9 @@ def claimed(run_dir: Path):
     f.truncate()
     f.write(f"{os.getpid()}\n")
     f.flush()
-    claim = Claim(run_dir)
     try:
-        yield claim
+        yield
     finally:
-        claim.release()
         f.close()  # releases the lock
 
 
@@ -85,6 +67,15 @@ def write_atomic(path: Path, data: bytes) -> None:
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
+
+
+def write_job_files(run_dir: Path, files: Dict[str, str]) -> None:
+    """A job's .hydra/ files (its config, Hydra's config, its overrides), written by run.py
+    only once the job holds its directory and is to run in it: Hydra's own writing
+    (hydra.output_subdir, null in conf/config.yaml) comes before a job can see the lock or
+    find its run finished, so it overwrote the files of the run that made the directory."""
+    for name, text in files.items():
+        write_atomic(run_dir / HYDRA_DIR / name, text.encode())
 
 
 def write_json(path: Path, obj) -> None:

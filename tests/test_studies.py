@@ -94,6 +94,11 @@ def digests(d: Path):
             for n in ("metrics.csv", "eval.csv", "stages.json", "summary.json", "updates.csv")}
 
 
+def hydra_files(d: Path) -> dict:
+    """A run directory's .hydra/ files, as bytes."""
+    return {q.name: q.read_bytes() for q in (d / ".hydra").iterdir()}
+
+
 STUDY = ["-m", "+experiment=paper_env2", "agent=reinforce", "reward=sparse", "env.time_limit=1.0", "sim.num_envs=4",
          "curriculum.stages.train.episodes=12", "eval.every=4", "eval.episodes=2", "checkpoint_every=4",
          "agent.episodes_per_update=2", "progress=false", "sim.nthread=1"]
@@ -169,7 +174,8 @@ def test_a_killed_study_run_again_skips_finished_jobs_resumes_the_killed_one_and
     assert killed_job is not None, "the study ended before it could be killed mid-job"
     first = next(sweep.glob("*seed=0*"))
     assert json.loads((first / "summary.json").read_text())["status"] == "finished"
-    before = digests(first)
+    before, made_with = digests(first), hydra_files(first)
+    assert sorted(made_with) == ["config.yaml", "hydra.yaml", "overrides.yaml"]
     assert not list(sweep.glob("*seed=2*/summary.json"))
     assert len(rows(killed_job / "metrics.csv")) < 12
     check_status(sweep, killed_job)
@@ -179,6 +185,7 @@ def test_a_killed_study_run_again_skips_finished_jobs_resumes_the_killed_one_and
                "hydra.launcher.n_jobs=2"])
     assert res.returncode == 0, res.stderr[-2000:]
     assert digests(first) == before  # finished: untouched
+    assert hydra_files(first) == made_with  # its config as it was made, not this sitting's launcher
     jobs = finished_jobs(sweep)
     assert len(jobs) == 3 and all(s["status"] == "finished" for s in jobs.values())
     resumed = rows(killed_job / "metrics.csv")
@@ -278,19 +285,17 @@ def test_a_run_directory_in_use_refuses_a_second_process_and_keeps_the_holders_f
     single = [a for a in STUDY if a != "-m"] + [f"hydra.run.dir={out}"]
     res = run([*single, "seed=0"])
     assert res.returncode == 0, res.stderr[-2000:]
-    before, config = digests(out), (out / ".hydra" / "config.yaml").read_text()
-    with claimed(out) as claim:  # this test process is the holder, as a running job is
-        claim.keep_hydra_files()
+    before, made_with = digests(out), hydra_files(out)
+    with claimed(out):  # this test process is the holder, as a running job is
         res = run([*single, "seed=1"])  # another config into the same directory
         assert res.returncode == 2
         assert res.stderr.strip().splitlines()[-1] == (
             f"stepwise: error: {out} is being run by another process (pid {os.getpid()}); "
             "wait for it to end, or stop it first")
-        assert "seed: 1" in (out / ".hydra" / "config.yaml").read_text()  # Hydra wrote it before the lock
+        assert hydra_files(out) == made_with  # the refused job wrote no config of its own
         res = run([f"resume={out}"])
         assert res.returncode == 2 and "is being run by another process" in res.stderr
-    assert (out / ".hydra" / "config.yaml").read_text() == config  # the holder put its own back
-    assert digests(out) == before
+    assert digests(out) == before and hydra_files(out) == made_with
     res = run([*single, "seed=0"])  # released: the finished run is found and skipped
     assert res.returncode == 0 and "already finished: skipped" in res.stdout + res.stderr
 
@@ -407,7 +412,7 @@ def test_a_study_whose_config_changed_refuses_the_old_job_and_keeps_its_files(tm
     res = run([*STUDY, "seed=0", f"hydra.sweep.dir={sweep}"])
     assert res.returncode == 0, res.stderr[-2000:]
     job = next(sweep.glob("*seed=0*"))
-    before, config = digests(job), (job / ".hydra" / "config.yaml").read_text()
+    before, made_with = digests(job), hydra_files(job)
     # the same job name, but the study's own yaml now evaluates differently
     conf = tmp_path / "conf" / "experiment"
     conf.mkdir(parents=True)
@@ -418,11 +423,7 @@ def test_a_study_whose_config_changed_refuses_the_old_job_and_keeps_its_files(tm
                "--config-dir", str(tmp_path / "conf")])
     assert res.returncode != 0
     assert "holds a run with a different config (eval.greedy: False -> True)" in res.stderr
-    assert digests(job) == before
-    assert (job / ".hydra" / "config.yaml").read_text() != ""  # restored from the checkpoint
-    from omegaconf import OmegaConf
-    assert OmegaConf.load(job / ".hydra" / "config.yaml").eval.greedy is False
-    assert OmegaConf.load(job / ".hydra" / "config.yaml").eval == OmegaConf.create(config).eval
+    assert digests(job) == before and hydra_files(job) == made_with
 
 
 def test_published_results_compare_exactly_like_the_run_directories_and_stay_as_published(tmp_path):
@@ -444,8 +445,8 @@ def test_published_results_compare_exactly_like_the_run_directories_and_stay_as_
         tables.append(plots)  # the same plots from both (rewards.png only if a shaping reward came)
     assert tables[0] == tables[2] and tables[1] == tables[3]
     assert "diff_final_p" in tables[0]
-    # a later sitting skips the finished jobs, and Hydra rewrites their .hydra/ with that day's
-    # composition first: publishing again leaves them as published; a job redone is published anew
+    # a run directory whose .hydra/ changed since (Hydra rewrote it before each sitting, until
+    # run.py wrote it itself) is left as published; a job redone is published anew
     first, second = sorted(p.parent.parent for p in sweep.glob("*/.hydra/config.yaml"))[:2]
     published = {q: q.read_bytes() for q in pub.rglob("*") if q.is_file()}
     for job in (first, second):
