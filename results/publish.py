@@ -10,9 +10,9 @@ Logs are left out. Runs without a
 summary.json (still running or killed) are copied too, so a table of a study in
 progress says which jobs are unfinished; run it again to refresh. Every file is
 written to a temporary file and renamed, so a publish killed midway leaves no half file.
-A finished run already published with the same summary.json is left as published: a later
-sitting that skipped it rewrote its .hydra/ files (Hydra writes them before a job starts) with
-that day's composition, which may hold options added since, at their defaults.
+A finished run already published with the same summary.json is left as published: until
+run.py wrote .hydra/ itself, a later sitting that skipped it had Hydra rewrite its .hydra/ files
+with that day's composition, which may hold options added since, at their defaults.
 With --resumable, unfinished runs' checkpoints/last.pt (and a self-play run's pool/ snapshots),
 and finished runs' last checkpoints, which hold their policies only (what results.crossplay,
 results.probe, replay.py and opponent.anchors play), go to a checkpoint store (results/checkpoint_store.py: by default the git ref
