@@ -10,9 +10,10 @@ Logs are left out. Runs without a
 summary.json (still running or killed) are copied too, so a table of a study in
 progress says which jobs are unfinished; run it again to refresh. Every file is
 written to a temporary file and renamed, so a publish killed midway leaves no half file.
-A finished run already published with the same summary.json is left as published: until
-run.py wrote .hydra/ itself, a later sitting that skipped it had Hydra rewrite its .hydra/ files
-with that day's composition, which may hold options added since, at their defaults.
+A finished run already published with the same summary.json is left as published (a
+published file deleted since is copied again): until run.py wrote .hydra/ itself, a later
+sitting that skipped it had Hydra rewrite its .hydra/ files with that day's composition, which
+may hold options added since, at their defaults.
 With --resumable, unfinished runs' checkpoints/last.pt (and a self-play run's pool/ snapshots),
 and finished runs' last checkpoints, which hold their policies only (what results.crossplay,
 results.probe, replay.py and opponent.anchors play), go to a checkpoint store (results/checkpoint_store.py: by default the git ref
@@ -119,17 +120,18 @@ def publish(src: Path, dst: Path, resumable: bool = False, store: Path = None) -
             checkpoint.unlink()
             if not any(checkpoint.parent.iterdir()):
                 checkpoint.parent.rmdir()
-        if finished(run) and (out / "summary.json").exists() \
-                and (out / "summary.json").read_bytes() == (run / "summary.json").read_bytes():
-            continue  # published as it ended: a later sitting that skipped it changed only .hydra/, Hydra's rewrite
+        # published as it ended: only a published file gone since is copied again (a later
+        # sitting changed nothing else but .hydra/, in Hydra's rewrite before run.py wrote it)
+        ended = finished(run) and (out / "summary.json").exists() \
+            and (out / "summary.json").read_bytes() == (run / "summary.json").read_bytes()
         for name in COPY:  # each file whole or not at all: a publish can be killed midway
-            if (run / name).exists():
+            if (run / name).exists() and not (ended and (out / name).exists()):
                 write_atomic(out / name, (run / name).read_bytes())
         stale = out / "summary.json"
         if not (run / "summary.json").exists() and stale.exists():
             stale.unlink()  # the run was restarted since the last publish
         for name in COMPRESS:
-            if (run / name).exists():
+            if (run / name).exists() and not (ended and (out / f"{name}.gz").exists()):
                 write_atomic(out / f"{name}.gz", gzipped(run / name))
     if (src / "optuna_best.json").exists():  # a sweep's study: its best trials and its storage
         write_atomic(dst / "optuna_best.json", (src / "optuna_best.json").read_bytes())

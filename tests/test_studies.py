@@ -454,6 +454,9 @@ def test_published_results_compare_exactly_like_the_run_directories_and_stay_as_
         config.write_text(config.read_text().replace("eval:\n", "eval:\n  added_later: 1\n", 1))
     summary = json.loads((second / "summary.json").read_text())
     (second / "summary.json").write_text(json.dumps({**summary, "wall_seconds": summary["wall_seconds"] + 1}))
+    gone = [pub / first.name / "eval.csv", pub / first.name / "metrics.csv.gz"]
+    for q in gone:
+        q.unlink()  # deleted by hand: publishing again puts them back as they were
     publish(sweep, pub)
     changed = {q.relative_to(pub) for q, data in published.items() if q.read_bytes() != data}
     assert changed == {(second / name).relative_to(sweep) for name in (".hydra/config.yaml", "summary.json")}
