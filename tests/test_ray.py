@@ -1,5 +1,6 @@
-"""hydra/launcher=ray (hydra-ray-launcher) on a Ray cluster started here: the same rows as a local run, and a
-cluster stopped mid-study then started again continues the study from its checkpoints."""
+"""hydra/launcher=ray (hydra-ray-launcher) on a Ray cluster started here: the same rows as a local run, a
+cluster stopped mid-study then started again continues the study from its checkpoints, and an Optuna
+sweep's trials on the cluster report to its storage."""
 import csv
 import hashlib
 import os
@@ -13,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from curriculum.checkpoint import read as read_checkpoint
-from tests.cli import FEW_EPOCHS, run, start
+from tests.cli import FEW_EPOCHS, TINY_SINGLE, run, start
 
 STUDY = ["-m", "+experiment=paper_env2", "agent=ppo", *FEW_EPOCHS, "reward=sparse", "env.time_limit=1.0", "sim.num_envs=4",
          "eval.every=50", "eval.episodes=2", "checkpoint_every=4", "progress=false", "sim.nthread=1"]
@@ -107,3 +108,22 @@ def test_a_study_on_ray_gives_a_local_runs_rows_and_continues_after_the_cluster_
     for job in (done, killed):
         for name in ("metrics.csv", "eval.csv", "updates.csv"):
             assert rows(job / name) == rows(ref / job.name / name), (job.name, name)
+
+
+def test_an_optuna_sweep_on_ray_with_an_rdb_storage_tells_every_trial_and_its_evaluations(cluster, tmp_path):
+    """hydra/sweeper=optuna through hydra/launcher=ray: each trial runs on the cluster and reports
+    its evaluations to the study's SQLite storage itself, as a pruner needs."""
+    address, _, _ = cluster
+    url = f"sqlite:///{tmp_path / 'study.db'}"
+    res = run(["-m", "hydra/sweeper=optuna", *on_ray(address), "hydra.sweeper.n_trials=2", "hydra.sweeper.n_jobs=2",
+               f"hydra.sweeper.storage={url}", "reward.terms.first_touch.weight=interval(0,2)", *TINY_SINGLE,
+               "sim.nthread=1", f"hydra.sweep.dir={tmp_path / 'sweep'}"], timeout=600, env=ENV)
+    assert res.returncode == 0, res.stderr[-3000:]
+    import optuna
+    study = optuna.load_study(study_name="stepwise", storage=url)
+    assert sorted(t.number for t in study.trials) == [0, 1]
+    for t in study.trials:
+        assert t.state == optuna.trial.TrialState.COMPLETE
+        assert sorted(t.intermediate_values) == [4, 8]  # eval.every=4 of 8 episodes, told from the cluster
+        assert t.user_attrs["run_dir"] == str(tmp_path / "sweep" / f"trial_{t.number}")
+        assert (tmp_path / "sweep" / f"trial_{t.number}" / "summary.json").exists()
