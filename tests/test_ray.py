@@ -70,10 +70,12 @@ def digest(d: Path) -> str:
     return hashlib.sha256(b"".join((d / n).read_bytes() for n in ("metrics.csv", "eval.csv", "summary.json"))).hexdigest()
 
 
-def test_a_study_on_ray_gives_a_local_runs_rows_and_continues_after_the_cluster_stops(cluster, tmp_path):
+def test_a_study_on_ray_gives_a_local_runs_rows_continues_after_the_cluster_stops_and_optuna_sweeps_on_it(cluster, tmp_path):
     """Seeds 0 and 1 on a one-CPU cluster (one job at a time): the first runs to its end, and the
     cluster stops with the second under way; started again, the same command skips the finished
-    job and resumes the other; both equal the same jobs run locally."""
+    job and resumes the other; both equal the same jobs run locally. Then an Optuna sweep on the
+    same cluster (one test, one cluster: `ray stop --force` stops every cluster on the machine,
+    so two tests on two pytest workers would stop each other's)."""
     address, start_cluster, stop_cluster = cluster
     # 300 episodes: at 100 the second job ran to its end while `ray stop` took effect (idle AMD EPYC, 2026-12-24)
     sweep, ref, length = tmp_path / "ray", tmp_path / "joblib", "curriculum.stages.train.episodes=300"
@@ -108,12 +110,12 @@ def test_a_study_on_ray_gives_a_local_runs_rows_and_continues_after_the_cluster_
     for job in (done, killed):
         for name in ("metrics.csv", "eval.csv", "updates.csv"):
             assert rows(job / name) == rows(ref / job.name / name), (job.name, name)
+    optuna_sweep_reports_from_the_cluster(address, tmp_path)
 
 
-def test_an_optuna_sweep_on_ray_with_an_rdb_storage_tells_every_trial_and_its_evaluations(cluster, tmp_path):
+def optuna_sweep_reports_from_the_cluster(address, tmp_path):
     """hydra/sweeper=optuna through hydra/launcher=ray: each trial runs on the cluster and reports
     its evaluations to the study's SQLite storage itself, as a pruner needs."""
-    address, _, _ = cluster
     url = f"sqlite:///{tmp_path / 'study.db'}"
     res = run(["-m", "hydra/sweeper=optuna", *on_ray(address), "hydra.sweeper.n_trials=2", "hydra.sweeper.n_jobs=2",
                f"hydra.sweeper.storage={url}", "reward.terms.first_touch.weight=interval(0,2)", *TINY_SINGLE,
