@@ -1,7 +1,7 @@
 """What several sweeper processes on one study need: a machine-wide lock around counting and
 asking trials, taking over the trials of sweepers that died on this host (a dead pid: the trial
-runs again and resumes from its checkpoint) and failing those of sweepers elsewhere that stopped
-(in an RDB, stopped heartbeats), and a sampler seed of each process's own.
+runs again and resumes from its checkpoint, whatever the storage) and failing those of sweepers
+elsewhere that stopped (in an RDB, stopped heartbeats), and a sampler seed of each process's own.
 """
 from __future__ import annotations
 
@@ -101,13 +101,17 @@ def _fail(storage: optuna.storages.BaseStorage, trial_id: int, reason: str) -> b
 
 def fail_stale_trials(storage: optuna.storages.BaseStorage, study_id: int) -> List[int]:
     """Fail, with the reason, RUNNING trials whose heartbeat stopped for over twice its
-    interval (their sweeper's process or machine died); the trial numbers failed."""
+    interval (their sweeper's process or machine died); the trial numbers failed. A trial of a
+    sweeper on this host is left to adopt_orphans, which sees by its pid whether it is gone
+    and then resumes it from its checkpoint (a sitting that ended loses no trial)."""
     if not isinstance(storage, RDBStorage) or storage.get_heartbeat_interval() is None:
         return []
     reason = f"no heartbeat for over {2 * storage.get_heartbeat_interval()} s: its sweeper stopped"
+    host = socket.gethostname()
     return [storage.get_trial_number_from_id(trial_id)
             for trial_id in storage._get_stale_trial_ids(study_id)  # BaseHeartbeat's own query
-            if _fail(storage, trial_id, reason)]
+            if str(storage.get_trial(trial_id).user_attrs.get(SWEEPER_ATTR, "")).split(":")[0] != host
+            and _fail(storage, trial_id, reason)]
 
 
 def adopt_orphans(storage: optuna.storages.BaseStorage, study_id: int, limit: Optional[int] = None) -> List[int]:

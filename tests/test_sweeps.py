@@ -276,13 +276,21 @@ def test_heartbeats_keep_a_running_trial_alive_and_their_end_makes_it_stale(tmp_
     assert t.state == TrialState.FAIL and "no heartbeat for over 2 s" in t.user_attrs["fail_reason"]
 
 
-def test_a_resumed_rdb_sweep_fails_a_trial_whose_sweeper_on_another_host_stopped(tmp_path):
+def test_a_resumed_rdb_sweep_fails_a_trial_whose_sweeper_on_another_host_stopped_and_resumes_this_hosts(tmp_path):
+    import socket
+    import subprocess
+    from sweeps.shared_study import _boot
     url = f"sqlite:///{tmp_path / 'study.db'}"
     storage = open_storage(url, heartbeat=1)
     study = optuna.create_study(study_name="stepwise", storage=storage, direction="maximize")
     lost = study.ask()
     lost.set_user_attr("sweeper", "another-host:1")  # not this host: only its silence shows it is gone
-    storage.record_heartbeat(lost._trial_id)
+    dead = subprocess.Popen(["true"])  # a sweeper on this host whose sitting ended: its pid is gone
+    dead.wait()
+    ended = study.ask({"reward.terms.first_touch.weight": FloatDistribution(0.0, 2.0)})
+    ended.set_user_attr("sweeper", f"{socket.gethostname()}:{dead.pid}:{_boot()}")
+    for t in (lost, ended):
+        storage.record_heartbeat(t._trial_id)
     time.sleep(2.5)
     res = run(SWEEP + ["hydra.sweeper.n_trials=2", "hydra.sweeper.heartbeat=1", f"hydra.sweeper.storage='{url}'",
                        f"hydra.sweep.dir={tmp_path}"])
@@ -290,6 +298,7 @@ def test_a_resumed_rdb_sweep_fails_a_trial_whose_sweeper_on_another_host_stopped
     done = trials(url)
     assert [t.state for t in done] == [TrialState.FAIL, TrialState.COMPLETE]
     assert "its sweeper stopped" in done[0].user_attrs["fail_reason"]
+    assert done[1].user_attrs["resumed"] == 1 and (tmp_path / "trial_1" / "summary.json").exists()
     assert "Warning" not in res.stderr  # Optuna's warnings about heartbeats outside optimize are silenced
 
 

@@ -5,7 +5,7 @@ defaults:
 
 study_name: stepwise
 storage: null            # null: <sweep dir>/optuna.journal (JournalFileBackend, no server); a path; or an RDB URL
-heartbeat: 60            # RDB only: seconds between running trials' heartbeats; a trial silent for 2x this is failed
+heartbeat: 60            # RDB only: seconds between running trials' heartbeats; a trial silent for 2x this is failed (one of this host's: resumed)
 direction: maximize      # or [maximize, minimize] with two metrics
 metrics: [objective]     # summary.json numbers: objective, final_success_rate, last_eval_success_rate, episodes, env_steps, sim_seconds, wall_seconds
 n_trials: 20             # trials in the study in all (earlier sweeps and other processes count)
