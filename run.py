@@ -170,6 +170,16 @@ def _arg(argv, key):
     return None
 
 
+def _check_output_subdir(argv) -> None:
+    """Hydra's own .hydra/ writing comes before a job can see its directory's lock or find its
+    run finished (conf/config.yaml turns it off; run.py writes the files): not to be turned on."""
+    for arg in argv[1:]:
+        key, sep, value = arg.partition("=")
+        if sep and key.lstrip("+~") == "hydra.output_subdir" and value != "null":
+            fail(f"{arg}: run.py writes .hydra/ itself, once a job holds its run directory (Hydra's "
+                 "writing comes first and would overwrite a finished run's); allowed: hydra.output_subdir=null")
+
+
 if __name__ == "__main__":
     target, source = _arg(sys.argv, "resume"), _arg(sys.argv, "rerun")
     if target or source:  # before Hydra, so nothing is created or overwritten in a run directory
@@ -181,6 +191,7 @@ if __name__ == "__main__":
         except (ConfigError, RunDirError, TrainingError) as e:
             fail(str(e))
     else:
+        _check_output_subdir(sys.argv)
         if "-m" in sys.argv[1:] or "--multirun" in sys.argv[1:]:
             for sig in (signal.SIGTERM, signal.SIGINT):
                 signal.signal(sig, _stop_with_workers)

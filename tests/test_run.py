@@ -243,6 +243,7 @@ def test_episodes_scale_shrinks_every_stage_and_keeps_the_shape(tmp_path):
     (["agent=ppo", "agent.clip_coef=-1"], "agent.clip_coef=-1.0: must be > 0"),
     (["curriculum.episodes_scale=0"], "curriculum.episodes_scale=0.0: must be > 0"),
     (["eval.final_evals=0"], "eval.final_evals=0: must be >= 1"),
+    (["hydra.output_subdir=.hydra"], "hydra.output_subdir=.hydra: run.py writes .hydra/ itself"),
     (["env.control_timestep=-0.1"], "env.control_timestep=-0.1: must be > 0"),
     (["env.control_timestep=0.0123"], "env.control_timestep=0.0123: must be a whole multiple of env.physics_timestep"),
     (["+reward.terms.ball_progress.weight=1", "+reward.terms.ball_progress.gate=after_goal"],
