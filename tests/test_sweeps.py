@@ -276,6 +276,7 @@ def test_heartbeats_keep_a_running_trial_alive_and_their_end_makes_it_stale(tmp_
     assert t.state == TrialState.FAIL and "no heartbeat for over 2 s" in t.user_attrs["fail_reason"]
 
 
+@pytest.mark.filterwarnings("ignore:Heartbeat of storage")  # this test asks trials itself, outside optimize
 def test_a_resumed_rdb_sweep_fails_a_trial_whose_sweeper_on_another_host_stopped_and_resumes_this_hosts(tmp_path):
     import socket
     import subprocess
