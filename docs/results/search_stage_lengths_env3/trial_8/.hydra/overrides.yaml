@@ -1,0 +1,10 @@
+- search=stage_lengths
+- sim.nthread=1
+- progress=False
+- curriculum.stages.no_defenders.max_episodes=7000
+- curriculum.stages.one_defender.max_episodes=1000
+- curriculum.stages.no_defenders.threshold=0.29929117184868553
+- curriculum.stages.one_defender.threshold=0.7852007842925709
+- trial.study='stage_lengths'
+- trial.storage='/work/study2/runs/studies/search_stage_lengths_env3/optuna.journal'
+- trial.number=8
