@@ -99,6 +99,11 @@ def _fail(storage: optuna.storages.BaseStorage, trial_id: int, reason: str) -> b
     return True
 
 
+def _owner(trial) -> List[str]:
+    """[host, pid, boot] of the sweeper that runs a trial (its SWEEPER_ATTR), "" where unknown."""
+    return (str(trial.user_attrs.get(SWEEPER_ATTR, "")).split(":") + ["", ""])[:3]
+
+
 def fail_stale_trials(storage: optuna.storages.BaseStorage, study_id: int) -> List[int]:
     """Fail, with the reason, RUNNING trials whose heartbeat stopped for over twice its
     interval (their sweeper's process or machine died); the trial numbers failed. A trial of a
@@ -110,8 +115,7 @@ def fail_stale_trials(storage: optuna.storages.BaseStorage, study_id: int) -> Li
     host = socket.gethostname()
     return [storage.get_trial_number_from_id(trial_id)
             for trial_id in storage._get_stale_trial_ids(study_id)  # BaseHeartbeat's own query
-            if str(storage.get_trial(trial_id).user_attrs.get(SWEEPER_ATTR, "")).split(":")[0] != host
-            and _fail(storage, trial_id, reason)]
+            if _owner(storage.get_trial(trial_id))[0] != host and _fail(storage, trial_id, reason)]
 
 
 def adopt_orphans(storage: optuna.storages.BaseStorage, study_id: int, limit: Optional[int] = None) -> List[int]:
@@ -125,7 +129,7 @@ def adopt_orphans(storage: optuna.storages.BaseStorage, study_id: int, limit: Op
     for t in storage.get_all_trials(study_id, deepcopy=False, states=(TrialState.RUNNING,)):
         if limit is not None and len(mine) >= limit:
             break
-        name, pid, boot = (str(t.user_attrs.get(SWEEPER_ATTR, "")).split(":") + ["", ""])[:3]
+        name, pid, boot = _owner(t)
         gone = pid.isdigit() and (boot and boot != this_boot or not _alive(int(pid)))  # another boot: gone
         if name == host and gone:
             storage.set_trial_user_attr(t._trial_id, SWEEPER_ATTR, sweeper_id())
