@@ -1,0 +1,10 @@
+- search=stage_lengths
+- sim.nthread=1
+- progress=False
+- curriculum.stages.no_defenders.max_episodes=4000
+- curriculum.stages.one_defender.max_episodes=2000
+- curriculum.stages.no_defenders.threshold=0.41677490699057146
+- curriculum.stages.one_defender.threshold=0.7582383788457424
+- trial.study='stage_lengths'
+- trial.storage='/work/study2/runs/studies/search_stage_lengths_env3/optuna.journal'
+- trial.number=18

@@ -1,0 +1,10 @@
+- search=stage_lengths
+- sim.nthread=1
+- progress=False
+- curriculum.stages.no_defenders.max_episodes=2500
+- curriculum.stages.one_defender.max_episodes=4500
+- curriculum.stages.no_defenders.threshold=0.758913807519254
+- curriculum.stages.one_defender.threshold=0.6302069523523149
+- trial.study='stage_lengths'
+- trial.storage='/work/study2/runs/studies/search_stage_lengths_env3/optuna.journal'
+- trial.number=20
