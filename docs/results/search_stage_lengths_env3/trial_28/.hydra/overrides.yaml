@@ -1,0 +1,10 @@
+- search=stage_lengths
+- sim.nthread=1
+- progress=False
+- curriculum.stages.no_defenders.max_episodes=5000
+- curriculum.stages.one_defender.max_episodes=3500
+- curriculum.stages.no_defenders.threshold=0.6673152214257847
+- curriculum.stages.one_defender.threshold=0.7920089739777105
+- trial.study='stage_lengths'
+- trial.storage='/work/study2/runs/studies/search_stage_lengths_env3/optuna.journal'
+- trial.number=28

@@ -1,0 +1,10 @@
+- search=stage_lengths
+- sim.nthread=1
+- progress=False
+- curriculum.stages.no_defenders.max_episodes=6500
+- curriculum.stages.one_defender.max_episodes=2500
+- curriculum.stages.no_defenders.threshold=0.772659888572756
+- curriculum.stages.one_defender.threshold=0.8754062490649096
+- trial.study='stage_lengths'
+- trial.storage='/work/study2/runs/studies/search_stage_lengths_env3/optuna.journal'
+- trial.number=31

@@ -1,0 +1,10 @@
+- search=stage_lengths
+- sim.nthread=1
+- progress=False
+- curriculum.stages.no_defenders.max_episodes=5500
+- curriculum.stages.one_defender.max_episodes=4500
+- curriculum.stages.no_defenders.threshold=0.2210843113542463
+- curriculum.stages.one_defender.threshold=0.8298327994278326
+- trial.study='stage_lengths'
+- trial.storage='/work/study2/runs/studies/search_stage_lengths_env3/optuna.journal'
+- trial.number=33
